@@ -1,0 +1,10 @@
+"""Controllers: the baselines and the papers' controllers, each citing its equations.
+
+Importing this package registers every built-in controller type for scenario loading.
+"""
+
+from neuroarm.controllers.base import CONTROLLERS, Controller, controller_from_dict, register_controller
+from neuroarm.controllers.baselines import PD, ComputedTorque, PDGravity
+
+__all__ = ["Controller", "CONTROLLERS", "register_controller", "controller_from_dict", "PD", "PDGravity",
+           "ComputedTorque"]

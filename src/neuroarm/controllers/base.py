@@ -1,0 +1,77 @@
+"""What every controller declares, and the registry scenarios load controllers from.
+
+A controller is a frozen configuration.  From the arm it yields a flat parameter vector, its
+number of states and their initial values; its compiled ``kernel`` is the control law and the
+derivative of its states (for adaptive controllers the weight-tuning law), evaluated together
+because they share features (a CMAC's receptive fields, an MLP's hidden layer)::
+
+    kernel(cp, t, x, ref, tau_cmd, dx)
+
+``x = [q (n), qd (n), xc (n_xc)]`` is the whole closed-loop state and ``ref = [q_d, qd_d, qdd_d]``
+(3 n,).  The kernel writes ``tau_cmd`` (n,) N m and the controller part ``dx[2n:]`` of the state
+derivative, and nothing else.  (Whole arrays rather than slices: each slice costs an atomic
+reference count in compiled code, a third of a step's time for the small baselines.)
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from neuroarm.config import StrictModel, validate_model
+from neuroarm.errors import ConfigError
+
+CONTROLLERS: dict[str, type["Controller"]] = {}
+
+
+def register_controller(cls):
+    """Class decorator: make a controller loadable from a scenario by its ``type`` name."""
+    name = cls.model_fields["type"].default
+    if name in CONTROLLERS and CONTROLLERS[name] is not cls:
+        raise RuntimeError(f"controller type {name!r} registered twice")
+    CONTROLLERS[name] = cls
+    return cls
+
+
+class Controller(StrictModel):
+    """Base class.  Subclasses set ``type`` (a Literal default) and ``kernel``."""
+
+    type: str
+    kernel: ClassVar[Any] = None
+
+    def n_states(self, arm) -> int:
+        """Number of controller states (weights, estimates, identifier states)."""
+        return 0
+
+    def parameters(self, arm) -> np.ndarray:
+        """Flat float64 vector ``cp`` read by :attr:`kernel`."""
+        raise NotImplementedError
+
+    def initial_state(self, arm, q0: np.ndarray, qd0: np.ndarray) -> np.ndarray:
+        """Controller state at t = 0, shape (n_states,)."""
+        return np.zeros(self.n_states(arm))
+
+    def state_blocks(self, arm) -> dict[str, tuple[slice, tuple[int, ...]]]:
+        """Named parts of the controller state: name -> (slice into xc, shape)."""
+        return {}
+
+    def diagnostics(self, result) -> dict[str, np.ndarray]:
+        """Derived time series for a finished run (Lyapunov function, weight norms, ...)."""
+        out = {}
+        xc = result.xc
+        for name, (sl, shape) in self.state_blocks(result.plant).items():
+            block = xc[:, sl]
+            out[f"norm_{name}"] = np.linalg.norm(block, axis=1)
+        return out
+
+
+def controller_from_dict(data: dict) -> Controller:
+    """Build a controller from its configuration table (``type`` selects the class)."""
+    import neuroarm.controllers  # noqa: F401  (registers the built-in controllers)
+
+    kind = data.get("type") if isinstance(data, dict) else None
+    if kind not in CONTROLLERS:
+        raise ConfigError(
+            f"controller.type: unknown controller {kind!r}; choose one of {', '.join(sorted(CONTROLLERS))}")
+    return validate_model(CONTROLLERS[kind], data, "controller")

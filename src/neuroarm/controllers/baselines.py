@@ -1,0 +1,121 @@
+"""Baseline controllers every paper scenario is compared with: PD, PD with gravity
+compensation, and computed torque with a PD outer loop on a model that may differ from the plant.
+
+Errors are ``e = q_d - q``, ``de = qd_d - qd``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from neuroarm._jit import kernel
+from pydantic import Field
+
+from neuroarm.config import Vector, per_joint
+from neuroarm.controllers.base import Controller, register_controller
+from neuroarm.plants import kernels as pk
+from neuroarm.plants.two_link import TwoLinkArm
+
+# cp layout shared by the three kernels: model (16, first, so the arm kernels read cp itself:
+# a slice would cost a reference count per call) | kp1 kp2 | kd1 kd2 | flags (coriolis gravity friction)
+_KP, _KD, _FLAGS = pk.N_PARAMS, pk.N_PARAMS + 2, pk.N_PARAMS + 4
+
+
+class _Gains(Controller):
+    kp: float | Vector = Field(default=100.0)
+    kd: float | Vector = Field(default=20.0)
+    model: TwoLinkArm | None = None
+
+    def _model(self, arm) -> TwoLinkArm:
+        return arm if self.model is None else self.model
+
+    def _pack(self, arm, coriolis: bool, gravity: bool, friction: bool) -> np.ndarray:
+        kp = per_joint(self.kp, arm.n_dof, "controller.kp")
+        kd = per_joint(self.kd, arm.n_dof, "controller.kd")
+        from neuroarm.errors import ConfigError
+
+        if np.any(kp < 0) or np.any(kd < 0):
+            raise ConfigError(f"controller gains kp, kd must be >= 0; got kp={kp.tolist()}, kd={kd.tolist()}")
+        return np.concatenate([self._model(arm).parameters(), kp, kd,
+                               [float(coriolis), float(gravity), float(friction)]])
+
+
+@kernel
+def pd_step(cp, t, x, ref, tau, dx):
+    """``tau = Kp e + Kd de`` (+ g_hat(q) when the gravity flag is set)."""
+    n = tau.shape[0]
+    for i in range(n):
+        tau[i] = cp[_KP + i] * (ref[i] - x[i]) + cp[_KD + i] * (ref[n + i] - x[n + i])
+    if cp[_FLAGS + 1] != 0.0:
+        g1, g2 = pk.gravity(cp, x[0], x[1])
+        tau[0] += g1
+        tau[1] += g2
+
+
+@kernel
+def computed_torque_step(cp, t, x, ref, tau, dx):
+    """``tau = M_hat (qdd_d + Kd de + Kp e) + [C_hat qd] + [g_hat] + [F_hat]``."""
+    mp = cp
+    q1, q2, qd1, qd2 = x[0], x[1], x[2], x[3]
+    v1 = ref[4] + cp[_KD] * (ref[2] - qd1) + cp[_KP] * (ref[0] - q1)
+    v2 = ref[5] + cp[_KD + 1] * (ref[3] - qd2) + cp[_KP + 1] * (ref[1] - q2)
+    m11, m12, m22 = pk.mass_matrix(mp, q2)
+    t1 = m11 * v1 + m12 * v2
+    t2 = m12 * v1 + m22 * v2
+    if cp[_FLAGS] != 0.0:
+        c1, c2 = pk.coriolis_vector(mp, q2, qd1, qd2)
+        t1 += c1
+        t2 += c2
+    if cp[_FLAGS + 1] != 0.0:
+        g1, g2 = pk.gravity(mp, q1, q2)
+        t1 += g1
+        t2 += g2
+    if cp[_FLAGS + 2] != 0.0:
+        f1, f2 = pk.friction(mp, qd1, qd2)
+        t1 += f1
+        t2 += f2
+    tau[0] = t1
+    tau[1] = t2
+
+
+@register_controller
+class PD(_Gains):
+    """Independent-joint PD: ``tau = Kp e + Kd de`` (kp in N m/rad, kd in N m s/rad)."""
+
+    type: Literal["pd"] = "pd"
+    kernel = pd_step
+
+    def parameters(self, arm) -> np.ndarray:
+        return self._pack(arm, False, False, False)
+
+
+@register_controller
+class PDGravity(_Gains):
+    """PD plus the model's gravity torque: ``tau = Kp e + Kd de + g_hat(q)``."""
+
+    type: Literal["pd_gravity"] = "pd_gravity"
+    kernel = pd_step
+
+    def parameters(self, arm) -> np.ndarray:
+        return self._pack(arm, False, True, False)
+
+
+@register_controller
+class ComputedTorque(_Gains):
+    """Computed torque with a PD outer loop on a model of the arm.
+
+    ``tau = M_hat(q) (qdd_d + Kd de + Kp e) + C_hat(q, qd) qd + g_hat(q) + F_hat(qd)``.
+
+    ``model`` is the controller's arm (default: the plant itself, an exact model); the flags
+    drop terms from it.  kp in 1/s^2, kd in 1/s.
+    """
+
+    type: Literal["computed_torque"] = "computed_torque"
+    kernel = computed_torque_step
+    coriolis: bool = True
+    gravity: bool = True
+    friction: bool = True
+
+    def parameters(self, arm) -> np.ndarray:
+        return self._pack(arm, self.coriolis, self.gravity, self.friction)

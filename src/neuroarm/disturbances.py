@@ -1,0 +1,130 @@
+"""External torques on the arm and scheduled changes of plant parameters.
+
+A disturbance is a sum of terms on given joints.  A term with ``acts = "load"`` is the
+load torque ``tau_d`` of ``M qdd + C qd + g + F + tau_d = tau`` (Kim & Lewis 2000, eq. 8);
+``acts = "input"`` adds to the applied torque instead (the Sanchez et al. perturbation).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from neuroarm._jit import kernel
+from pydantic import Field, model_validator
+
+from neuroarm.config import StrictModel
+
+SINE, PULSE_TRAIN, CONSTANT = 0, 1, 2
+TERM_WIDTH = 9  # kind, joint, sign, amplitude, omega, phase, width, period, start
+
+
+class SineTorque(StrictModel):
+    """``amplitude sin(omega t + phase)`` N m on one joint."""
+
+    type: Literal["sine"] = "sine"
+    joint: int = Field(ge=1, description="1-based joint number")
+    amplitude: float
+    omega: float = 1.0
+    phase: float = 0.0
+    acts: Literal["load", "input"] = "load"
+
+
+class PulseTrain(StrictModel):
+    """Rectangular pulses of ``amplitude`` N m, ``width`` s long, every ``period`` s from ``start``."""
+
+    type: Literal["pulse_train"] = "pulse_train"
+    joint: int = Field(ge=1)
+    amplitude: float
+    width: float = Field(gt=0)
+    period: float = Field(gt=0)
+    start: float = Field(default=0.0, ge=0)
+    acts: Literal["load", "input"] = "load"
+
+    @model_validator(mode="after")
+    def _width(self):
+        if self.width > self.period:
+            raise ValueError(f"width ({self.width} s) must not exceed period ({self.period} s)")
+        return self
+
+
+class ConstantTorque(StrictModel):
+    """Constant ``amplitude`` N m on one joint from ``start`` on."""
+
+    type: Literal["constant"] = "constant"
+    joint: int = Field(ge=1)
+    amplitude: float
+    start: float = Field(default=0.0, ge=0)
+    acts: Literal["load", "input"] = "load"
+
+
+DisturbanceTerm = Annotated[Union[SineTorque, PulseTrain, ConstantTorque], Field(discriminator="type")]
+
+
+def disturbance_parameters(terms, n_dof: int) -> np.ndarray:
+    """Pack disturbance terms into a (n_terms, TERM_WIDTH) float64 array for the kernel."""
+    from neuroarm.errors import ConfigError
+
+    out = np.zeros((len(terms), TERM_WIDTH))
+    for i, term in enumerate(terms):
+        if term.joint > n_dof:
+            raise ConfigError(f"disturbance[{i}].joint must be 1..{n_dof}; got {term.joint}")
+        sign = 1.0 if term.acts == "load" else -1.0
+        row = out[i]
+        row[1], row[2], row[3] = term.joint - 1, sign, term.amplitude
+        if isinstance(term, SineTorque):
+            row[0], row[4], row[5] = SINE, term.omega, term.phase
+        elif isinstance(term, PulseTrain):
+            row[0], row[6], row[7], row[8] = PULSE_TRAIN, term.width, term.period, term.start
+        else:
+            row[0], row[8] = CONSTANT, term.start
+    return out
+
+
+@kernel
+def disturbance_eval(dp, t, out):
+    """Load torque ``tau_d(t)`` (N m) into ``out`` (n,); input-side terms enter with a minus sign."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for r in range(dp.shape[0]):
+        kind = int(dp[r, 0])
+        j = int(dp[r, 1])
+        a = dp[r, 2] * dp[r, 3]
+        if kind == SINE:
+            out[j] += a * math.sin(dp[r, 4] * t + dp[r, 5])
+        elif kind == PULSE_TRAIN:
+            s = t - dp[r, 8]
+            if s >= 0.0:
+                # a small tolerance keeps pulse edges that fall on step boundaries exact
+                phase = s - dp[r, 7] * math.floor(s / dp[r, 7] + 1e-9)
+                if phase < dp[r, 6] - 1e-9:
+                    out[j] += a
+        else:
+            if t >= dp[r, 8]:
+                out[j] += a
+
+
+class ParameterChange(StrictModel):
+    """Set plant parameter ``param`` to ``value`` from time ``t`` on (the controller is not told).
+
+    The change takes effect at the first integration step that starts at or after ``t``.
+    """
+
+    t: float = Field(ge=0)
+    param: str
+    value: float
+
+
+def schedule_parameters(changes, arm) -> np.ndarray:
+    """(n_changes, 3) array of ``t, parameter index, value``, sorted by time."""
+    from neuroarm.errors import ConfigError
+
+    rows = []
+    for i, ch in enumerate(changes):
+        idx = arm.parameter_index(ch.param)
+        if ch.param in ("m1", "m2", "l1", "l2", "lc1", "lc2") and ch.value <= 0:
+            raise ConfigError(f"plant.changes[{i}].value: {ch.param} must stay > 0; got {ch.value}")
+        rows.append((ch.t, idx, ch.value))
+    rows.sort(key=lambda r: r[0])
+    return np.array(rows, dtype=float).reshape(-1, 3)

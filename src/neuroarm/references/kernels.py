@@ -1,0 +1,104 @@
+"""Compiled evaluation of every reference type.
+
+``reference_eval(rp, t, out)`` writes ``[q_d (n), qd_d (n), qdd_d (n)]`` into ``out`` (3 n,)
+for the parameter vector ``rp`` built by a reference's ``parameters()``.  ``rp[0]`` is the
+kind, ``rp[1]`` the number of joints; the layout of the rest is given per kind below.
+"""
+
+import math
+
+from neuroarm._jit import kernel
+
+from neuroarm.kinematics.kernels import task_to_joint
+
+JOINT_SINE, TASK_CIRCLE, EXP_SINE, JOINT_PPOLY, TASK_PPOLY = 0, 1, 2, 3, 4
+HEADER = 2
+PPOLY_HEADER = 7  # kind, n, n_seg, n_coef, elbow, l1, l2
+
+
+@kernel
+def _ppoly_eval(rp, t, axis, n_axes):
+    """Value, first and second derivative of axis ``axis`` of a piecewise polynomial."""
+    n_seg = int(rp[2])
+    n_coef = int(rp[3])
+    b0 = PPOLY_HEADER
+    t_first = rp[b0]
+    t_last = rp[b0 + n_seg]
+    hold = False
+    if t <= t_first:
+        t = t_first
+        hold = True
+    elif t >= t_last:
+        t = t_last
+        hold = True
+    lo = 0
+    hi = n_seg - 1
+    while lo < hi:  # last segment whose start is <= t
+        mid = (lo + hi + 1) // 2
+        if rp[b0 + mid] <= t:
+            lo = mid
+        else:
+            hi = mid - 1
+    tau = t - rp[b0 + lo]
+    c0 = b0 + n_seg + 1 + (lo * n_axes + axis) * n_coef
+    v = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    for j in range(n_coef - 1, -1, -1):  # Horner for value and derivatives
+        d2 = d2 * tau + 2.0 * d1
+        d1 = d1 * tau + v
+        v = v * tau + rp[c0 + j]
+    if hold:
+        return v, 0.0, 0.0
+    return v, d1, d2
+
+
+@kernel
+def reference_eval(rp, t, out):
+    kind = int(rp[0])
+    n = int(rp[1])
+    if kind == JOINT_SINE:
+        # per joint: offset, amplitude, omega, phase
+        for i in range(n):
+            b = HEADER + 4 * i
+            c, a, w, ph = rp[b], rp[b + 1], rp[b + 2], rp[b + 3]
+            s = math.sin(w * t + ph)
+            co = math.cos(w * t + ph)
+            out[i] = c + a * s
+            out[n + i] = a * w * co
+            out[2 * n + i] = -a * w * w * s
+    elif kind == EXP_SINE:
+        # per joint: offset c, step A, amplitude B, rate a, omega: q = c + A s + B s sin(w t), s = 1 - exp(-a t^3)
+        for i in range(n):
+            b = HEADER + 5 * i
+            c, a_step, b_amp, rate, w = rp[b], rp[b + 1], rp[b + 2], rp[b + 3], rp[b + 4]
+            ex = math.exp(-rate * t * t * t)
+            s = 1.0 - ex
+            sd = 3.0 * rate * t * t * ex
+            sdd = (6.0 * rate * t - 9.0 * rate * rate * t ** 4) * ex
+            sn = math.sin(w * t)
+            cs = math.cos(w * t)
+            out[i] = c + a_step * s + b_amp * s * sn
+            out[n + i] = a_step * sd + b_amp * (sd * sn + s * w * cs)
+            out[2 * n + i] = a_step * sdd + b_amp * (sdd * sn + 2.0 * sd * w * cs - s * w * w * sn)
+    elif kind == TASK_CIRCLE:
+        # cx, cy, radius, omega, phase, elbow, l1, l2: x = cx + R sin(wt+ph), y = cy + R cos(wt+ph)
+        cx, cy, rad, w, ph = rp[2], rp[3], rp[4], rp[5], rp[6]
+        s = math.sin(w * t + ph)
+        c = math.cos(w * t + ph)
+        task_to_joint(rp[8], rp[9], rp[7], cx + rad * s, cy + rad * c, rad * w * c, -rad * w * s,
+                      -rad * w * w * s, -rad * w * w * c, out)
+        # task_to_joint writes q1 q2 qd1 qd2 qdd1 qdd2, which is already the [q, qd, qdd] layout
+    elif kind == JOINT_PPOLY:
+        for i in range(n):
+            v, d1, d2 = _ppoly_eval(rp, t, i, n)
+            out[i] = v
+            out[n + i] = d1
+            out[2 * n + i] = d2
+    elif kind == TASK_PPOLY:
+        x, xd, xdd = _ppoly_eval(rp, t, 0, 2)
+        y, yd, ydd = _ppoly_eval(rp, t, 1, 2)
+        task_to_joint(rp[5], rp[6], rp[4], x, y, xd, yd, xdd, ydd, out)
+    else:
+        for i in range(3 * n):
+            out[i] = math.nan

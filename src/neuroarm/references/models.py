@@ -1,0 +1,219 @@
+"""Desired trajectories q_d(t), qd_d(t), qdd_d(t), all analytic.
+
+Each reference is a frozen configuration with ``parameters(arm)`` (the flat vector read by
+:func:`neuroarm.references.kernels.reference_eval`) and ``evaluate(t, arm)``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from neuroarm.config import StrictModel, Vector, per_joint
+from neuroarm.errors import ConfigError, KinematicsError
+from neuroarm.kinematics.two_link import check_singularity, inverse_kinematics
+from neuroarm.references import kernels as k
+
+REFERENCES: dict[str, type["Reference"]] = {}
+
+
+def register_reference(cls):
+    """Class decorator: make a reference type loadable by its ``type`` name."""
+    REFERENCES[cls.model_fields["type"].default] = cls
+    return cls
+
+
+class Reference(StrictModel):
+    """Base class of desired joint trajectories."""
+
+    type: str
+
+    def parameters(self, arm) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def evaluate(self, t, arm):
+        """Evaluate at times ``t`` (scalar or (N,)).
+
+        Returns
+        -------
+        q_d, qd_d, qdd_d : ndarray, shape (N, n_dof)
+            rad, rad/s, rad/s^2.
+        """
+        rp = self.parameters(arm)
+        ts = np.atleast_1d(np.asarray(t, dtype=float))
+        n = arm.n_dof
+        out = np.empty((ts.size, 3 * n))
+        for i, ti in enumerate(ts):
+            k.reference_eval(rp, ti, out[i])
+        return out[:, :n], out[:, n:2 * n], out[:, 2 * n:]
+
+
+@register_reference
+class JointSinusoid(Reference):
+    """``q_d,i = offset_i + amplitude_i sin(omega_i t + phase_i)`` (painter E1/E2, baselines)."""
+
+    type: Literal["joint_sine"] = "joint_sine"
+    offset: float | Vector = 0.0
+    amplitude: float | Vector = 0.0
+    omega: float | Vector = 1.0
+    phase: float | Vector = 0.0
+
+    def parameters(self, arm) -> np.ndarray:
+        n = arm.n_dof
+        cols = [per_joint(getattr(self, f), n, f"reference.{f}") for f in ("offset", "amplitude", "omega", "phase")]
+        return np.concatenate([[k.JOINT_SINE, n], np.stack(cols, axis=1).ravel()])
+
+
+@register_reference
+class ExpSinusoid(Reference):
+    """Sanchez et al. (2002) eq. of section 7: ``c + A s + B s sin(omega t)``, ``s = 1 - exp(-a t^3)``.
+
+    Starts at rest at ``q_d(0) = c``.
+    """
+
+    type: Literal["exp_sine"] = "exp_sine"
+    offset: float | Vector = 0.0
+    step: float | Vector = 0.0
+    amplitude: float | Vector = 0.0
+    rate: float | Vector = 1.0
+    omega: float | Vector = 1.0
+
+    def parameters(self, arm) -> np.ndarray:
+        n = arm.n_dof
+        cols = [per_joint(getattr(self, f), n, f"reference.{f}") for f in ("offset", "step", "amplitude", "rate", "omega")]
+        return np.concatenate([[k.EXP_SINE, n], np.stack(cols, axis=1).ravel()])
+
+
+def _check_task_path(arm, pts: np.ndarray, elbow: int, min_abs_sin: float, what: str) -> None:
+    q = inverse_kinematics(arm.l1, arm.l2, pts, elbow)
+    if min_abs_sin > 0:
+        check_singularity(q[:, 1], min_abs_sin, what)
+
+
+@register_reference
+class TaskCircle(Reference):
+    """End point on a circle, mapped through inverse kinematics (kim-lewis-2000 eqs. 61-62).
+
+    ``x = cx + radius sin(omega t + phase)``, ``y = cy + radius cos(omega t + phase)``;
+    ``qd_d = J^-1 pd``, ``qdd_d = J^-1 (pdd - Jdot qd_d)``.
+    """
+
+    type: Literal["circle"] = "circle"
+    center: Vector = (1.0, 1.0)
+    radius: float = Field(default=0.05, gt=0)
+    omega: float = np.pi
+    phase: float = 0.0
+    elbow: Literal[1, -1] = 1
+    min_abs_sin_q2: float = Field(default=0.05, ge=0, lt=1)
+
+    def parameters(self, arm) -> np.ndarray:
+        if len(self.center) != 2:
+            raise ConfigError(f"reference.center needs two coordinates (x, y) m; got {list(self.center)}")
+        th = np.linspace(0, 2 * np.pi, 73)
+        pts = np.stack([self.center[0] + self.radius * np.sin(th), self.center[1] + self.radius * np.cos(th)], 1)
+        _check_task_path(arm, pts, self.elbow, self.min_abs_sin_q2, "circle point")
+        return np.array([k.TASK_CIRCLE, 2, *self.center, self.radius, self.omega, self.phase,
+                         self.elbow, arm.l1, arm.l2], dtype=float)
+
+
+def _ppoly_vector(kind, n_axes, breaks, coefficients, elbow=1.0, l1=0.0, l2=0.0) -> np.ndarray:
+    breaks = np.asarray(breaks, dtype=float)
+    coefs = np.asarray(coefficients, dtype=float)
+    if breaks.ndim != 1 or breaks.size < 2 or np.any(np.diff(breaks) <= 0):
+        raise ConfigError("reference.breaks must be at least two strictly increasing times (s)")
+    n_seg = breaks.size - 1
+    if coefs.ndim != 3 or coefs.shape[:2] != (n_seg, n_axes):
+        raise ConfigError(
+            f"reference.coefficients must have shape (segments={n_seg}, axes={n_axes}, degree+1); got {coefs.shape}")
+    if not np.all(np.isfinite(coefs)):
+        raise ConfigError("reference.coefficients must be finite")
+    head = [kind, 2 if kind == k.TASK_PPOLY else n_axes, n_seg, coefs.shape[2], elbow, l1, l2]
+    return np.concatenate([head, breaks, coefs.ravel()])
+
+
+@register_reference
+class JointPath(Reference):
+    """Piecewise polynomial in joint space: on ``[breaks[k], breaks[k+1]]``,
+    ``q_d,i = sum_j coefficients[k][i][j] (t - breaks[k])^j``; held before and after."""
+
+    type: Literal["joint_path"] = "joint_path"
+    breaks: Vector
+    coefficients: tuple[tuple[Vector, ...], ...]
+
+    def parameters(self, arm) -> np.ndarray:
+        return _ppoly_vector(k.JOINT_PPOLY, arm.n_dof, self.breaks, self.coefficients)
+
+
+def quintic_coefficients(q0, q1, duration: float) -> np.ndarray:
+    """Rest-to-rest quintic ``q0 + (q1 - q0)(10 s^3 - 15 s^4 + 6 s^5)``, s = t/duration.
+
+    Returns coefficients of shape (n, 6) in ascending powers of t.
+    """
+    dq = np.asarray(q1, float) - np.asarray(q0, float)
+    T = float(duration)
+    c = np.zeros((dq.size, 6))
+    c[:, 0] = q0
+    c[:, 3] = 10 * dq / T ** 3
+    c[:, 4] = -15 * dq / T ** 4
+    c[:, 5] = 6 * dq / T ** 5
+    return c
+
+
+@register_reference
+class Quintic(Reference):
+    """Point-to-point move, rest to rest, with a quintic time law; held at the ends."""
+
+    type: Literal["quintic"] = "quintic"
+    q_start: Vector
+    q_end: Vector
+    t_start: float = Field(default=0.0, ge=0)
+    duration: float = Field(gt=0)
+
+    def parameters(self, arm) -> np.ndarray:
+        n = arm.n_dof
+        q0 = per_joint(self.q_start, n, "reference.q_start")
+        q1 = per_joint(self.q_end, n, "reference.q_end")
+        coefs = quintic_coefficients(q0, q1, self.duration)[None]
+        return _ppoly_vector(k.JOINT_PPOLY, n, [self.t_start, self.t_start + self.duration], coefs)
+
+
+@register_reference
+class TaskPath(Reference):
+    """Piecewise polynomial end-point path ``p(t)`` (m) mapped through inverse kinematics.
+
+    ``coefficients[k][axis][j]`` multiplies ``(t - breaks[k])^j`` for axis x (0) or y (1).
+    The painting planner builds these; every segment start and end is checked for
+    reachability and distance from the singular configurations.
+    """
+
+    type: Literal["task_path"] = "task_path"
+    breaks: Vector
+    coefficients: tuple[tuple[Vector, ...], ...]
+    elbow: Literal[1, -1] = 1
+    min_abs_sin_q2: float = Field(default=0.05, ge=0, lt=1)
+
+    def parameters(self, arm) -> np.ndarray:
+        rp = _ppoly_vector(k.TASK_PPOLY, 2, self.breaks, self.coefficients, self.elbow, arm.l1, arm.l2)
+        b = np.asarray(self.breaks)
+        ts = np.concatenate([b, 0.5 * (b[1:] + b[:-1])])
+        pts = np.empty((ts.size, 2))
+        for i, t in enumerate(ts):
+            pts[i] = k._ppoly_eval(rp, t, 0, 2)[0], k._ppoly_eval(rp, t, 1, 2)[0]
+        _check_task_path(arm, pts, self.elbow, self.min_abs_sin_q2, "path point")
+        return rp
+
+
+def reference_from_dict(data: dict) -> Reference:
+    """Build a reference from its configuration table (``type`` selects the class)."""
+    from neuroarm.config import validate_model
+
+    kind = data.get("type")
+    if kind not in REFERENCES:
+        raise ConfigError(f"reference.type: unknown reference {kind!r}; choose one of {', '.join(sorted(REFERENCES))}")
+    return validate_model(REFERENCES[kind], data, "reference")
+
+
+__all__ = ["Reference", "REFERENCES", "register_reference", "JointSinusoid", "ExpSinusoid", "TaskCircle",
+           "JointPath", "Quintic", "TaskPath", "quintic_coefficients", "reference_from_dict", "KinematicsError"]

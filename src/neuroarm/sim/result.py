@@ -1,0 +1,159 @@
+"""The read-only record of one closed-loop run."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from neuroarm.errors import ConfigError
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Logged signals of a simulation, one row per saved sample.
+
+    Attributes
+    ----------
+    t : (N,) s
+    q, qd : (N, n) rad, rad/s
+    q_ref, qd_ref, qdd_ref : (N, n) the reference q_d, qd_d, qdd_d
+    tau_cmd : (N, n) N m, the control law's output
+    tau : (N, n) N m, the torque applied after the actuator limit
+    tau_d : (N, n) N m, the load disturbance acting on the arm
+    xc : (N, n_xc) controller state (weights, estimates)
+    status : "ok" or "diverged"
+    message : why the run stopped early, empty when ok
+    t_stop : time the run reached, s
+    x_stop : state at ``t_stop`` (the offending state when diverged)
+    dt, control_period : integration step and (sampled mode) control period, s
+    plant, controller, reference : the configurations that produced the run (None when loaded
+        from a file without them)
+    meta : free-form facts (scenario id, engine, wall time)
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    qdd_ref: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    tau_d: np.ndarray
+    xc: np.ndarray
+    status: str
+    message: str
+    t_stop: float
+    x_stop: np.ndarray
+    dt: float
+    control_period: float | None = None
+    plant: Any = None
+    controller: Any = None
+    reference: Any = None
+    meta: dict = field(default_factory=dict)
+
+    _ARRAYS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau", "tau_d", "xc", "x_stop")
+
+    def __post_init__(self):
+        for name in self._ARRAYS:
+            object.__setattr__(self, name, _readonly(np.asarray(getattr(self, name), dtype=float)))
+
+    # ------------------------------------------------------------------ derived signals
+    @property
+    def n_dof(self) -> int:
+        return self.q.shape[1]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error ``e = q_d - q``, (N, n) rad."""
+        return self.q_ref - self.q
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """``de/dt = qd_d - qd``, (N, n) rad/s."""
+        return self.qd_ref - self.qd
+
+    def window(self, t0: float = 0.0, t1: float = np.inf) -> np.ndarray:
+        """Boolean mask of samples with ``t0 <= t <= t1`` (a small tolerance keeps the ends)."""
+        eps = 1e-9 * max(1.0, abs(t1) if np.isfinite(t1) else 1.0)
+        return (self.t >= t0 - eps) & (self.t <= t1 + eps)
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """The controller's derived time series (see :meth:`Controller.diagnostics`)."""
+        if self.controller is None or self.plant is None:
+            return {}
+        return self.controller.diagnostics(self)
+
+    # ------------------------------------------------------------------ files
+    def csv_columns(self) -> list[tuple[str, np.ndarray]]:
+        """Named columns of ``trajectory.csv`` (units in the names)."""
+        n = self.n_dof
+        cols: list[tuple[str, np.ndarray]] = [("t_s", self.t)]
+        groups = [("q{}_rad", self.q), ("qd{}_rad_s", self.qd), ("q{}_ref_rad", self.q_ref),
+                  ("qd{}_ref_rad_s", self.qd_ref), ("qdd{}_ref_rad_s2", self.qdd_ref),
+                  ("e{}_rad", self.error), ("tau{}_cmd_nm", self.tau_cmd), ("tau{}_nm", self.tau),
+                  ("tau{}_d_nm", self.tau_d)]
+        for pattern, arr in groups:
+            cols += [(pattern.format(i + 1), arr[:, i]) for i in range(n)]
+        for name, series in self.diagnostics().items():
+            if np.ndim(series) == 1 and len(series) == len(self.t):
+                cols.append((name, series))
+        return cols
+
+    def to_csv(self, path) -> None:
+        """Write one column per signal; the header names the units."""
+        cols = self.csv_columns()
+        data = np.column_stack([c for _, c in cols])
+        with open(path, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow([name for name, _ in cols])
+            for row in data:
+                w.writerow([repr(float(v)) for v in row])
+
+    def save(self, path) -> None:
+        """Save to a ``.npz`` file; :meth:`load` restores it (configurations as JSON)."""
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        info = {
+            "status": self.status, "message": self.message, "t_stop": self.t_stop, "dt": self.dt,
+            "control_period": self.control_period, "meta": self.meta,
+            "plant": None if self.plant is None else self.plant.model_dump(mode="json", by_alias=True),
+            "controller": None if self.controller is None else self.controller.model_dump(mode="json"),
+            "reference": None if self.reference is None else self.reference.model_dump(mode="json"),
+        }
+        np.savez_compressed(path, info=np.array(json.dumps(info)), **arrays)
+
+    @classmethod
+    def load(cls, path) -> "SimResult":
+        """Read a file written by :meth:`save`."""
+        from neuroarm.controllers.base import controller_from_dict
+        from neuroarm.plants import TwoLinkArm
+        from neuroarm.references import reference_from_dict
+
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {name: z[name] for name in cls._ARRAYS}
+                info = json.loads(str(z["info"]))
+        except (OSError, KeyError, ValueError) as err:
+            raise ConfigError(f"{path}: not a neuroarm result file ({err})") from None
+        plant = None if info["plant"] is None else TwoLinkArm.model_validate(info["plant"])
+        controller = None if info["controller"] is None else controller_from_dict(info["controller"])
+        reference = None if info["reference"] is None else reference_from_dict(info["reference"])
+        return cls(**arrays, status=info["status"], message=info["message"], t_stop=info["t_stop"],
+                   dt=info["dt"], control_period=info["control_period"], plant=plant, controller=controller,
+                   reference=reference, meta=info["meta"])

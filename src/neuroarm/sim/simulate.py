@@ -1,0 +1,191 @@
+"""The one entry point: ``simulate(plant, controller, reference, *, t_final, dt, ...)``."""
+
+from __future__ import annotations
+
+import time
+from typing import Literal, Sequence
+
+import numpy as np
+
+from neuroarm.disturbances import TERM_WIDTH, disturbance_parameters, schedule_parameters
+from neuroarm.errors import ConfigError
+from neuroarm.sim import engine
+from neuroarm.sim.result import SimResult
+
+METHODS = {"rk4": 0, "euler": 1}
+_STATUS_TEXT = {1: "a state became NaN or infinite", 2: "a state exceeded the divergence bound"}
+
+
+def _steps(value: float, dt: float, name: str) -> int:
+    n = int(round(value / dt))
+    if n < 1 or abs(n * dt - value) > 1e-9 * max(1.0, abs(value)):
+        raise ConfigError(f"{name} = {value} s must be a positive whole multiple of dt = {dt} s")
+    return n
+
+
+class Problem:
+    """Everything ``simulate`` hands the compiled loop, validated and packed once.
+
+    Built by :func:`prepare`; :func:`simulate` and :func:`simulate_batch` run it.
+    """
+
+    def __init__(self, plant, controller, reference, *, t_final, dt, q0, qd0, xc0, method, control_period,
+                 save_every, disturbance, changes, bound, engine_kind):
+        if not (np.isfinite(dt) and dt > 0):
+            raise ConfigError(f"sim.dt must be > 0 s; got {dt}")
+        if not (np.isfinite(t_final) and t_final > 0):
+            raise ConfigError(f"sim.t_final must be > 0 s; got {t_final}")
+        if method not in METHODS:
+            raise ConfigError(f"sim.method must be one of {', '.join(METHODS)}; got {method!r}")
+        if engine_kind not in ("compiled", "python"):
+            raise ConfigError(f"engine must be 'compiled' or 'python'; got {engine_kind!r}")
+        if int(save_every) != save_every or save_every < 1:
+            raise ConfigError(f"sim.save_every must be a whole number >= 1; got {save_every}")
+        if not (bound > 0):
+            raise ConfigError(f"sim.bound must be > 0; got {bound}")
+        if controller.kernel is None:
+            raise ConfigError(f"controller {type(controller).__name__} has no compiled kernel")
+        self.plant, self.controller, self.reference = plant, controller, reference
+        self.n = n = plant.n_dof
+        self.dt = float(dt)
+        self.n_steps = _steps(t_final, dt, "sim.t_final")
+        self.control_every = 0 if control_period is None else _steps(control_period, dt, "sim.control_period")
+        self.control_period = None if control_period is None else float(control_period)
+        self.method = method
+        self.save_every = int(save_every)
+        self.bound = float(bound)
+        self.engine_kind = engine_kind
+
+        self.pp = plant.parameters()
+        self.rp = reference.parameters(plant)
+        self.cp = np.ascontiguousarray(controller.parameters(plant), dtype=np.float64)
+        self.dp = disturbance_parameters(list(disturbance), n) if disturbance else np.zeros((0, TERM_WIDTH))
+        self.schedule = schedule_parameters(list(changes), plant) if changes else np.zeros((0, 3))
+        self.tau_max = plant.torque_limit()
+
+        q_ref0, _, _ = reference.evaluate(0.0, plant)
+        q0 = q_ref0[0] if q0 is None else np.asarray(q0, dtype=float)
+        qd0 = np.zeros(n) if qd0 is None else np.asarray(qd0, dtype=float)
+        for name, v in (("sim.q0", q0), ("sim.qd0", qd0)):
+            if v.shape != (n,) or not np.all(np.isfinite(v)):
+                raise ConfigError(f"{name} must be {n} finite numbers; got {v.tolist()}")
+        n_xc = controller.n_states(plant)
+        xc = controller.initial_state(plant, q0, qd0) if xc0 is None else np.asarray(xc0, dtype=float)
+        if xc.shape != (n_xc,):
+            raise ConfigError(f"controller initial state must have {n_xc} entries; got shape {xc.shape}")
+        self.x0 = np.concatenate([q0, qd0, xc]).astype(np.float64)
+        self.nx = self.x0.size
+
+    def engine(self):
+        kernel = self.controller.kernel
+        return engine.compiled_engine(kernel) if self.engine_kind == "compiled" else engine.python_engine(kernel)
+
+
+def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
+            method: Literal["rk4", "euler"] = "rk4", control_period: float | None = None, save_every: int = 1,
+            disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
+            engine: Literal["compiled", "python"] = "compiled") -> Problem:
+    """Validate and pack a simulation without running it (see :func:`simulate` for the arguments)."""
+    return Problem(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0, method=method,
+                   control_period=control_period, save_every=save_every, disturbance=disturbance,
+                   changes=changes, bound=bound, engine_kind=engine)
+
+
+def run(problem: Problem, meta: dict | None = None) -> SimResult:
+    """Run a prepared problem and wrap the logs in a :class:`SimResult`."""
+    p = problem
+    n, nx = p.n, p.nx
+    n_log = p.n_steps // p.save_every + 2
+    logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx)), ref=np.empty((n_log, 3 * n)),
+                tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)), tau_d=np.empty((n_log, n)))
+    x_stop = np.empty(nx)
+    start = time.perf_counter()
+    status, n_saved, steps = p.engine().run_single(
+        p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, n, p.dt, p.n_steps, p.save_every, p.control_every,
+        METHODS[p.method], p.bound, logs["t"], logs["x"], logs["ref"], logs["tau_cmd"], logs["tau"],
+        logs["tau_d"], x_stop)
+    wall = time.perf_counter() - start
+    t_stop = steps * p.dt
+    if status == 0:
+        state, message = "ok", ""
+    else:
+        state = "diverged"
+        message = (f"diverged at t = {t_stop:.6g} s: {_STATUS_TEXT[int(status)]} "
+                   f"(|x| max {np.nanmax(np.abs(np.where(np.isfinite(x_stop), x_stop, np.nan)), initial=0):.3g}, "
+                   f"bound {p.bound:g}); the result keeps the {int(n_saved)} samples before it")
+    k = int(n_saved)
+    x = logs["x"][:k]
+    info = {"engine": p.engine_kind, "method": p.method, "run_wall_time_s": wall, **(meta or {})}
+    return SimResult(t=logs["t"][:k], q=x[:, :n], qd=x[:, n:2 * n], q_ref=logs["ref"][:k, :n],
+                     qd_ref=logs["ref"][:k, n:2 * n], qdd_ref=logs["ref"][:k, 2 * n:], tau_cmd=logs["tau_cmd"][:k],
+                     tau=logs["tau"][:k], tau_d=logs["tau_d"][:k], xc=x[:, 2 * n:], status=state, message=message,
+                     t_stop=t_stop, x_stop=x_stop, dt=p.dt, control_period=p.control_period, plant=p.plant,
+                     controller=p.controller, reference=p.reference, meta=info)
+
+
+def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
+             method: Literal["rk4", "euler"] = "rk4", control_period: float | None = None, save_every: int = 1,
+             disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
+             engine: Literal["compiled", "python"] = "compiled", meta: dict | None = None) -> SimResult:
+    """Simulate the closed loop ``arm + controller`` tracking ``reference``.
+
+    Parameters
+    ----------
+    plant : RigidArm
+        The arm, with its friction and torque limit.
+    controller : Controller
+        The control law; its states are integrated together with the arm's.
+    reference : Reference
+        Desired trajectory.
+    t_final, dt : float
+        Horizon and fixed integration step, s; ``t_final`` must be a multiple of ``dt``.
+    q0, qd0 : (n,) array_like, optional
+        Initial joint state; default at rest on the reference start, ``q_d(0)``.
+    xc0 : (n_xc,) array_like, optional
+        Initial controller state; default :meth:`Controller.initial_state`.
+    method : {"rk4", "euler"}
+        Fixed-step integrator.
+    control_period : float, optional
+        None: continuous control, the law evaluated at every integrator stage (as the Lyapunov
+        proofs assume).  A multiple of ``dt``: sampled control; the torque is held over the
+        period and the controller state advances by one Euler step per period.
+    save_every : int
+        Log every ``save_every``-th step (plus the final state).
+    disturbance : sequence of SineTorque, PulseTrain, ConstantTorque
+    changes : sequence of ParameterChange
+        Plant parameter changes at given times (the controller is not told).
+    bound : float
+        A state entry beyond this magnitude stops the run with status ``diverged``.
+    engine : {"compiled", "python"}
+        The numba engine, or the same loop uncompiled (the reference for tests).
+
+    Returns
+    -------
+    SimResult
+        Status ``ok``, or ``diverged`` with the time, the offending state and the samples before.
+    """
+    problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
+                      method=method, control_period=control_period, save_every=save_every,
+                      disturbance=disturbance, changes=changes, bound=bound, engine=engine)
+    return run(problem, meta)
+
+
+def simulate_batch(problem: Problem, plant_parameters: np.ndarray):
+    """Run ``problem`` once per row of ``plant_parameters`` (B, P) on all cores, keeping final states.
+
+    Returns
+    -------
+    x_final : (B, nx) final states
+    status : (B,) int status codes (0 ok)
+    """
+    p = problem
+    pps = np.ascontiguousarray(plant_parameters, dtype=np.float64)
+    if pps.ndim != 2 or pps.shape[1] != p.pp.size:
+        raise ConfigError(f"plant_parameters must have shape (B, {p.pp.size}); got {pps.shape}")
+    b = pps.shape[0]
+    x_final = np.empty((b, p.nx))
+    status = np.empty(b, dtype=np.int64)
+    steps = np.empty(b, dtype=np.int64)
+    p.engine().run_batch(pps, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.n, p.dt, p.n_steps,
+                         p.control_every, METHODS[p.method], p.bound, x_final, status, steps)
+    return x_final, status
