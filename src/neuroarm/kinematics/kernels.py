@@ -2,6 +2,8 @@
 
 import math
 
+from numba import njit
+
 from neuroarm._jit import kernel
 
 
@@ -71,3 +73,13 @@ def task_to_joint(l1, l2, elbow, x, y, xd, yd, xdd, ydd, out):
     out[4] = (j22 * bx - j12 * by) / det
     out[5] = (j11 * by - j21 * bx) / det
     return det
+
+
+@njit(cache=True)
+def inverse_many(l1, l2, pts, elbow, q, ok):
+    """Inverse kinematics of every row of ``pts`` (N, 2) into ``q`` (N, 2) and ``ok`` (N,); cached."""
+    for i in range(pts.shape[0]):
+        q1, q2, good = inverse(l1, l2, pts[i, 0], pts[i, 1], elbow)
+        q[i, 0] = q1
+        q[i, 1] = q2
+        ok[i] = good

@@ -23,13 +23,13 @@ def elbow_position(l1: float, q) -> np.ndarray:
 
 def jacobian(l1: float, l2: float, q) -> np.ndarray:
     """Jacobian dp/dq, shape (2, 2); ``det J = l1 l2 sin q2``."""
-    j = k.jacobian(l1, l2, float(q[0]), float(q[1]))
+    j = k.jacobian.py_func(l1, l2, float(q[0]), float(q[1]))
     return np.array(j).reshape(2, 2)
 
 
 def jacobian_dot(l1: float, l2: float, q, qd) -> np.ndarray:
     """dJ/dt along the motion, shape (2, 2)."""
-    j = k.jacobian_dot(l1, l2, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]))
+    j = k.jacobian_dot.py_func(l1, l2, float(q[0]), float(q[1]), float(qd[0]), float(qd[1]))
     return np.array(j).reshape(2, 2)
 
 
@@ -57,15 +57,16 @@ def inverse_kinematics(l1: float, l2: float, p, elbow: int = 1) -> np.ndarray:
     """
     if elbow not in (1, -1):
         raise KinematicsError(f"elbow must be +1 or -1; got {elbow}")
-    pts = np.atleast_2d(np.asarray(p, dtype=float))
+    pts = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
     out = np.empty_like(pts)
-    for i, (x, y) in enumerate(pts):
-        q1, q2, ok = k.inverse(l1, l2, x, y, float(elbow))
-        if not ok:
-            raise KinematicsError(
-                f"point {i} ({x:.4g}, {y:.4g}) m is outside the reachable annulus "
-                f"{abs(l1 - l2):.4g}..{l1 + l2:.4g} m")
-        out[i] = q1, q2
+    ok = np.empty(len(pts), dtype=np.bool_)
+    k.inverse_many(float(l1), float(l2), pts, float(elbow), out, ok)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        x, y = pts[i]
+        raise KinematicsError(
+            f"point {i} ({x:.4g}, {y:.4g}) m is outside the reachable annulus "
+            f"{abs(l1 - l2):.4g}..{l1 + l2:.4g} m")
     return out[0] if np.ndim(p) == 1 else out
 
 

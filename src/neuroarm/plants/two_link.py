@@ -141,11 +141,11 @@ class TwoLinkArm(RigidArm):
 
     # ------------------------------------------------------------------ matrices
     def mass_matrix(self, q) -> np.ndarray:
-        m11, m12, m22 = k.mass_matrix(self.parameters(), float(q[1]))
+        m11, m12, m22 = k.mass_matrix.py_func(self.parameters(), float(q[1]))
         return np.array([[m11, m12], [m12, m22]])
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
-        c11, c12, c21, c22 = k.coriolis_matrix(self.parameters(), float(q[1]), float(qd[0]), float(qd[1]))
+        c11, c12, c21, c22 = k.coriolis_matrix.py_func(self.parameters(), float(q[1]), float(qd[0]), float(qd[1]))
         return np.array([[c11, c12], [c21, c22]])
 
     def mass_matrix_dot(self, q, qd) -> np.ndarray:
@@ -154,10 +154,14 @@ class TwoLinkArm(RigidArm):
         return h * qd[1] * np.array([[2.0, 1.0], [1.0, 0.0]])
 
     def gravity(self, q) -> np.ndarray:
-        return np.array(k.gravity(self.parameters(), float(q[0]), float(q[1])))
+        return np.array(k.gravity.py_func(self.parameters(), float(q[0]), float(q[1])))
 
     def friction(self, qd) -> np.ndarray:
-        return np.array(k.friction(self.parameters(), float(qd[0]), float(qd[1])))
+        qd = np.asarray(qd, dtype=float)
+        fv = per_joint(self.fv, 2, "fv")
+        fc = per_joint(self.fc, 2, "fc")
+        coulomb = np.tanh(qd / self.fc_smoothing) if self.fc_smoothing > 0 else np.sign(qd)
+        return fv * qd + fc * coulomb
 
     def potential_energy(self, q) -> float:
         p = self.parameters()

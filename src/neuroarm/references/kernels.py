@@ -7,6 +7,8 @@ kind, ``rp[1]`` the number of joints; the layout of the rest is given per kind b
 
 import math
 
+from numba import njit
+
 from neuroarm._jit import kernel
 
 from neuroarm.kinematics.kernels import task_to_joint
@@ -102,3 +104,10 @@ def reference_eval(rp, t, out):
     else:
         for i in range(3 * n):
             out[i] = math.nan
+
+
+@njit(cache=True)
+def reference_many(rp, ts, out):
+    """Evaluate the reference at every time in ``ts`` (N,) into ``out`` (N, 3 n); cached for Python callers."""
+    for i in range(ts.shape[0]):
+        reference_eval(rp, ts[i], out[i])

@@ -45,8 +45,7 @@ class Reference(StrictModel):
         ts = np.atleast_1d(np.asarray(t, dtype=float))
         n = arm.n_dof
         out = np.empty((ts.size, 3 * n))
-        for i, ti in enumerate(ts):
-            k.reference_eval(rp, ti, out[i])
+        k.reference_many(rp, ts, out)
         return out[:, :n], out[:, n:2 * n], out[:, 2 * n:]
 
 
@@ -198,9 +197,9 @@ class TaskPath(Reference):
         rp = _ppoly_vector(k.TASK_PPOLY, 2, self.breaks, self.coefficients, self.elbow, arm.l1, arm.l2)
         b = np.asarray(self.breaks)
         ts = np.concatenate([b, 0.5 * (b[1:] + b[:-1])])
-        pts = np.empty((ts.size, 2))
-        for i, t in enumerate(ts):
-            pts[i] = k._ppoly_eval(rp, t, 0, 2)[0], k._ppoly_eval(rp, t, 1, 2)[0]
+        pts = np.empty((ts.size, 6))
+        k.reference_many(np.concatenate([[k.JOINT_PPOLY], rp[1:]]), ts, pts)  # the task-space points themselves
+        pts = pts[:, :2]
         _check_task_path(arm, pts, self.elbow, self.min_abs_sin_q2, "path point")
         return rp
 

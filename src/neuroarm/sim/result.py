@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -119,11 +118,7 @@ class SimResult:
         """Write one column per signal; the header names the units."""
         cols = self.csv_columns()
         data = np.column_stack([c for _, c in cols])
-        with open(path, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow([name for name, _ in cols])
-            for row in data:
-                w.writerow([repr(float(v)) for v in row])
+        np.savetxt(path, data, delimiter=",", fmt="%.17g", header=",".join(name for name, _ in cols), comments="")
 
     def save(self, path) -> None:
         """Save to a ``.npz`` file; :meth:`load` restores it (configurations as JSON)."""

@@ -1,0 +1,84 @@
+"""The papers' figure types: tracking error per joint, torques, reference against actual."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+_JOINT_STYLE = ("-", ":", "--", "-.")
+
+
+def save(fig, path) -> Path:
+    """Save a figure (PNG by default, by the file suffix) and close it."""
+    path = Path(path)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def tracking_error_figure(result, *, title: str = "", ax=None):
+    """Tracking error ``e_i(t)`` of every joint on one axis: joint 1 solid, joint 2 dotted."""
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for i in range(result.n_dof):
+        ax.plot(result.t, result.error[:, i], _JOINT_STYLE[i % 4], color="k", lw=1.0, label=f"joint {i + 1}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("tracking error (rad)")
+    ax.axhline(0.0, color="0.8", lw=0.5)
+    ax.legend(frameon=False)
+    if title:
+        ax.set_title(title)
+    return fig if fig is not None else ax.figure
+
+
+def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | None = None, ylim=None):
+    """Commanded torque per joint, with the applied torque, the actuator limit lines and,
+    optionally, a reference (inverse-dynamics) torque dashed."""
+    n = result.n_dof
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
+    limit = result.plant.torque_limit() if result.plant is not None else np.full(n, np.inf)
+    for i, ax in enumerate(axes[:, 0]):
+        ax.plot(result.t, result.tau_cmd[:, i], color="C0", lw=1.0, label="commanded")
+        if np.isfinite(limit[i]):
+            ax.plot(result.t, result.tau[:, i], color="C1", lw=0.8, label="applied")
+            for s in (1, -1):
+                ax.axhline(s * limit[i], color="r", lw=0.8, ls="--")
+        if reference_torque is not None:
+            ax.plot(result.t, reference_torque[:, i], "k--", lw=0.8, label="inverse dynamics")
+        ax.set_ylabel(f"tau{i + 1} (N m)")
+        if ylim is not None:
+            ax.set_ylim(*ylim)
+    axes[0, 0].legend(frameon=False, fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    if title:
+        axes[0, 0].set_title(title)
+    return fig
+
+
+def joint_tracking_figure(result, *, title: str = ""):
+    """Desired against actual angle of every joint."""
+    n = result.n_dof
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
+    for i, ax in enumerate(axes[:, 0]):
+        ax.plot(result.t, result.q_ref[:, i], "k--", lw=1.0, label="desired")
+        ax.plot(result.t, result.q[:, i], color="C0", lw=1.0, label="actual")
+        ax.set_ylabel(f"q{i + 1} (rad)")
+    axes[0, 0].legend(frameon=False, fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    if title:
+        axes[0, 0].set_title(title)
+    return fig
+
+
+def run_figures(result, out_dir, *, title: str = "") -> list[Path]:
+    """The standard figures of ``neuroarm run``: tracking_error.png, torques.png, joints.png."""
+    out = Path(out_dir)
+    return [save(tracking_error_figure(result, title=title), out / "tracking_error.png"),
+            save(torque_figure(result, title=title), out / "torques.png"),
+            save(joint_tracking_figure(result, title=title), out / "joints.png")]

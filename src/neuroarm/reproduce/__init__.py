@@ -1,0 +1,52 @@
+"""One-command reproductions of the papers' simulation studies.
+
+Importing this package registers every reproduction that exists.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from neuroarm.reproduce import baseline  # noqa: F401
+from neuroarm.reproduce.common import markdown_table, silent
+from neuroarm.reproduce.registry import REPRODUCTIONS, register_reproduction
+
+PAPERS = ("kim-lewis-2000", "sanchez-2002", "painter-2dof")
+
+
+def _register_papers() -> None:
+    import importlib
+
+    for paper in PAPERS:
+        try:
+            importlib.import_module(f"neuroarm.reproduce.{paper.replace('-', '_')}")
+        except ModuleNotFoundError as err:
+            if err.name != f"neuroarm.reproduce.{paper.replace('-', '_')}":
+                raise
+
+
+_register_papers()
+
+
+def reproduce_all(out_dir: Path, *, progress=None) -> Path:
+    """Run every paper reproduction that exists (the baselines when none does) and write
+    ``out_dir/report.md`` linking each paper's report."""
+    out_dir = Path(out_dir)
+    papers = [p for p in PAPERS if p in REPRODUCTIONS] or ["baseline"]
+    if "baseline" not in papers:
+        papers.append("baseline")
+    rows = []
+    for paper in papers:
+        report = REPRODUCTIONS[paper](out_dir / paper, progress=progress)
+        rows.append([paper, f"[{paper}/report.md]({report.relative_to(out_dir).as_posix()})"])
+    text = ["# neuroarm reproductions", "",
+            "Each paper's simulation study, rerun with the scenario files shipped in neuroarm. "
+            "Every report says which values were read from the paper and which were reconstructed or chosen.",
+            "", markdown_table(["study", "report"], rows), ""]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "report.md"
+    path.write_text("\n".join(text))
+    return path
+
+
+__all__ = ["REPRODUCTIONS", "register_reproduction", "reproduce_all", "markdown_table", "silent", "PAPERS"]
