@@ -60,7 +60,11 @@ def inverse_kinematics(l1: float, l2: float, p, elbow: int = 1) -> np.ndarray:
     pts = np.ascontiguousarray(np.atleast_2d(np.asarray(p, dtype=float)))
     out = np.empty_like(pts)
     ok = np.empty(len(pts), dtype=np.bool_)
-    k.inverse_many(float(l1), float(l2), pts, float(elbow), out, ok)
+    if len(pts) <= 256:  # a few points: the plain-Python kernel, no compilation needed
+        for i, (x, y) in enumerate(pts):
+            out[i, 0], out[i, 1], ok[i] = k.inverse.py_func(float(l1), float(l2), x, y, float(elbow))
+    else:
+        k.inverse_many(float(l1), float(l2), pts, float(elbow), out, ok)
     if not ok.all():
         i = int(np.flatnonzero(~ok)[0])
         x, y = pts[i]

@@ -45,7 +45,11 @@ class Reference(StrictModel):
         ts = np.atleast_1d(np.asarray(t, dtype=float))
         n = arm.n_dof
         out = np.empty((ts.size, 3 * n))
-        k.reference_many(rp, ts, out)
+        if ts.size <= 64:  # a few points: the plain-Python kernel, no compilation needed
+            for i, ti in enumerate(ts):
+                k.reference_eval.py_func(rp, ti, out[i])
+        else:
+            k.reference_many(rp, ts, out)
         return out[:, :n], out[:, n:2 * n], out[:, 2 * n:]
 
 

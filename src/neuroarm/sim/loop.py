@@ -70,33 +70,30 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
     pp = pp0.copy()
     x = x0.copy()
     xt = np.empty(nx)
-    dx = np.empty(nx)
+    dx = np.zeros(nx)
     ks = np.empty((4, nx))
     ref = np.empty(3 * n)
     tau_cmd = np.empty(n)
     tau = np.empty(n)
     taud = np.empty(n)
     tau_net = np.empty(n)
-    log_ref = np.empty(3 * n)
-    log_cmd = np.empty(n)
-    log_tau = np.empty(n)
     xc_rate = np.zeros(nx)  # sampled mode: the controller's state derivative at the last sample
     sampled = control_every > 0
     next_change = 0
     n_log = 0
     status = STATUS_OK
-    k = 0
     h = dt
-    while k < n_steps:
+    k = 0
+    # k == n_steps is a last pass that only evaluates and logs the final state, so that every
+    # kernel has a single call site (each call site inlines the kernel's whole body).
+    while k <= n_steps:
         t = k * dt
+        final = k == n_steps
         while next_change < schedule.shape[0] and schedule[next_change, 0] <= t + 1e-9 * dt:
             pp[int(schedule[next_change, 1])] = schedule[next_change, 2]
             next_change += 1
-        if sampled and k % control_every == 0:
-            reference_eval(rp, t, ref)
-            controller_step(cp, t, x, ref, tau_cmd, xc_rate)
-            for i in range(n):
-                tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+        sample = (not sampled) or k % control_every == 0 or final
+        log = k % save_every == 0 or final
         for stage in range(n_stages):
             if stage == 0:
                 ts = t
@@ -110,20 +107,20 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
                 ts = t + 0.5 * h
                 for i in range(nx):
                     xt[i] = x[i] + 0.5 * h * ks[stage - 1, i]
-            if not sampled:
-                reference_eval(rp, ts, ref)
-                controller_step(cp, ts, xt, ref, tau_cmd, dx)
-                for i in range(n):
-                    tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+            if not sampled or stage == 0:
+                if not sampled or sample or log:
+                    reference_eval(rp, ts, ref)
+                if sample:
+                    controller_step(cp, ts, xt, ref, tau_cmd, dx)
+                    for i in range(n):
+                        tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+                    if sampled:
+                        for i in range(2 * n, nx):
+                            xc_rate[i] = dx[i]
             disturbance_eval(dp, ts, taud)
-            for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, dx)
-            for i in range(nx):
-                ks[stage, i] = dx[i]
-            if stage == 0 and k % save_every == 0:
-                if sampled and k % control_every != 0:
-                    reference_eval(rp, t, ref)
+            if stage == 0 and log:
+                if final and t_log.shape[0] <= n_log:
+                    break
                 t_log[n_log] = t
                 for i in range(nx):
                     x_log[n_log, i] = x[i]
@@ -134,6 +131,15 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
                     tau_log[n_log, i] = tau[i]
                     taud_log[n_log, i] = taud[i]
                 n_log += 1
+            if final:
+                break
+            for i in range(n):
+                tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, xt, tau_net, dx)
+            for i in range(nx):
+                ks[stage, i] = dx[i]
+        if final:
+            break
         n_int = 2 * n if sampled else nx
         if n_stages == 1:
             for i in range(n_int):
@@ -156,26 +162,7 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
             break
     for i in range(nx):
         x_stop[i] = x[i]
-    if status == STATUS_OK and t_log.shape[0] > n_log:
-        # final row: the state at t_final with the control law evaluated there
-        t = k * dt
-        while next_change < schedule.shape[0] and schedule[next_change, 0] <= t + 1e-9 * dt:
-            pp[int(schedule[next_change, 1])] = schedule[next_change, 2]
-            next_change += 1
-        reference_eval(rp, t, log_ref)
-        controller_step(cp, t, x, log_ref, log_cmd, xc_rate)
-        disturbance_eval(dp, t, taud)
-        t_log[n_log] = t
-        for i in range(nx):
-            x_log[n_log, i] = x[i]
-        for i in range(3 * n):
-            ref_log[n_log, i] = log_ref[i]
-        for i in range(n):
-            taucmd_log[n_log, i] = log_cmd[i]
-            tau_log[n_log, i] = min(max(log_cmd[i], -tau_max[i]), tau_max[i])
-            taud_log[n_log, i] = taud[i]
-        n_log += 1
-    return status, n_log, k
+    return status, n_log, min(k, n_steps)
 
 
 @_jit_parallel

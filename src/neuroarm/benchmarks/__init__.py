@@ -1,0 +1,1 @@
+"""Per-paper speed figures for ``neuroarm bench``; each module exposes ``run(quick) -> dict``."""
