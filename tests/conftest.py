@@ -1,0 +1,53 @@
+"""Shared fixtures and helpers of the core tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neuroarm.plants import arm_from_preset
+
+PRESET_NAMES = ("lewis-2link", "cicese-2link", "painter-2dof")
+
+LOGGED = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau", "tau_d", "xc", "x_stop")
+
+
+@pytest.fixture
+def rng():
+    """A seeded generator: every test draws the same numbers on every run."""
+    return np.random.default_rng(20240611)
+
+
+@pytest.fixture(scope="session")
+def lewis():
+    return arm_from_preset("lewis-2link")
+
+
+@pytest.fixture(scope="session")
+def cicese():
+    return arm_from_preset("cicese-2link")
+
+
+@pytest.fixture(scope="session")
+def painter():
+    return arm_from_preset("painter-2dof")
+
+
+def max_abs_diff(a, b) -> float:
+    """Largest absolute difference over every logged array of two results (inf if shapes differ)."""
+    worst = 0.0
+    for name in LOGGED:
+        x, y = getattr(a, name), getattr(b, name)
+        if x.shape != y.shape:
+            return np.inf
+        if x.size:
+            worst = max(worst, float(np.max(np.abs(x - y))))
+    return worst
+
+
+def assert_identical(a, b) -> None:
+    """Every logged array bit for bit equal, and the same status."""
+    assert a.status == b.status
+    assert a.t_stop == b.t_stop
+    for name in LOGGED:
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
