@@ -21,11 +21,6 @@ reproduce_app = typer.Typer(add_completion=False, no_args_is_help=True,
 app.add_typer(reproduce_app, name="reproduce")
 
 
-def _fail(message: str) -> None:
-    typer.echo(f"neuroarm: error: {message}", err=True)
-    raise typer.Exit(2)
-
-
 class _Bar:
     """Progress hook drawing a rich progress bar on stderr."""
 
@@ -151,10 +146,9 @@ def main(argv=None) -> None:
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("neuroarm: interrupted", err=True)
         sys.exit(130)
-    except Exception as err:  # click usage errors
-        import click
-
-        if isinstance(err, click.ClickException):
+    except Exception as err:
+        # usage errors of the command-line parser (typer ships its own copy of click's classes)
+        if hasattr(err, "format_message") and hasattr(err, "exit_code"):
             typer.echo(f"neuroarm: error: {err.format_message()}", err=True)
             sys.exit(2)
         raise

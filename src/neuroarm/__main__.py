@@ -1,0 +1,5 @@
+"""``python -m neuroarm``: the command line."""
+
+from neuroarm.cli import main
+
+main()
