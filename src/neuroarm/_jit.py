@@ -1,17 +1,23 @@
-"""The one decorator for compiled kernels.
+"""The two decorators for compiled code, and why there are two.
 
-``@kernel`` is ``numba.njit(cache=True, inline="always")``: inlined in numba's own IR into the
-engine loop that calls it (which numba caches on disk, kernels inside); the kernel's own
-compiled version, for the rare call from Python, is cached too.
+``@kernel`` (``numba.njit(cache=True, inline="always")``) marks the small pieces kernels are
+built from: the arm's M, C, g, friction, kinematics, polynomial evaluation.  They are inlined in
+numba's own IR into whatever calls them.
 
-Measured on the arm dynamics, per call: 35 ns inlined this way; 78 ns as a separately cached
-function (object code LLVM cannot inline); 97 ns as plain ``njit``; and about 100 ns more
-whenever an intermediate helper that passes arrays on sits between the loop and a kernel
-(reference counts of the array arguments).  So the engine loop calls kernels directly, and
-kernels call only scalar helpers or other ``@kernel`` functions.  ``fastmath`` is never used:
-runs are bit-for-bit reproducible and equal the uncompiled reference.
+``@step_kernel`` (plain ``numba.njit``) marks the functions the engine loop calls directly:
+the plant's state derivative, the reference, the disturbance and every controller's control law.
+They are compiled in the same process as the engine that calls them, so LLVM inlines them and
+removes the reference counting of their array arguments; the engine module is then cached on
+disk with them inside.  They must not be cached themselves: a kernel loaded from numba's cache
+arrives as object code that LLVM cannot inline.
+
+Measured on the speed workload (Lewis arm, computed torque, 20,000 RK4 steps): step kernels
+inlined by numba's IR instead of LLVM cost 8.3 ms against 6.0 ms per run; a cached arm
+kernel called on its own costs 78 ns against 35 ns inlined.  ``fastmath`` is never used: runs
+are bit-for-bit reproducible and equal the uncompiled reference.
 """
 
 from numba import njit
 
 kernel = njit(cache=True, inline="always")
+step_kernel = njit

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from neuroarm._jit import kernel
+from neuroarm._jit import kernel, step_kernel
 from pydantic import Field
 
 from neuroarm.config import Vector, per_joint
@@ -41,7 +41,7 @@ class _Gains(Controller):
                                [float(coriolis), float(gravity), float(friction)]])
 
 
-@kernel
+@step_kernel
 def pd_step(cp, t, x, ref, tau, dx):
     """``tau = Kp e + Kd de`` (+ g_hat(q) when the gravity flag is set)."""
     n = tau.shape[0]
@@ -53,7 +53,7 @@ def pd_step(cp, t, x, ref, tau, dx):
         tau[1] += g2
 
 
-@kernel
+@step_kernel
 def computed_torque_step(cp, t, x, ref, tau, dx):
     """``tau = M_hat (qdd_d + Kd de + Kp e) + [C_hat qd] + [g_hat] + [F_hat]``."""
     q1, q2, qd1, qd2 = x[0], x[1], x[2], x[3]

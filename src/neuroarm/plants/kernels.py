@@ -13,7 +13,7 @@ with ``C`` the Christoffel-symbol factorisation, so that ``dM/dt - 2 C`` is skew
 
 import math
 
-from neuroarm._jit import kernel
+from neuroarm._jit import kernel, step_kernel
 
 M1, M2, L1, L2, LC1, LC2, I1, I2, G, FV1, FV2, FC1, FC2, FC_EPS, JR1, JR2 = range(16)
 N_PARAMS = 16
@@ -92,7 +92,7 @@ def accelerations(p, q1, q2, qd1, qd2, tau1, tau2):
     return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
 
-@kernel
+@step_kernel
 def state_derivative(p, x, tau, dx):
     """Arm part of the state derivative, the plant kernel of the closed-loop engine.
 
