@@ -22,9 +22,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from neuroarm.errors import ConfigError
+from neuroarm.errors import ConfigError, KinematicsError
 from neuroarm.painting.strokes import HOME_Q, Canvas, PreparedDrawing
 from neuroarm.plants import kernels as pk
+from neuroarm.references import TaskPath
+from neuroarm.references import kernels as _rk
+from neuroarm.references.models import _ppoly_vector
 
 
 class FeasibilityError(ConfigError):
@@ -159,7 +162,7 @@ class Plan:
 
         Returns
         -------
-        p, pd, pdd : (N, 2) m, m/s, m/s^2 in the base frame (held before and after the path).
+        p, pd, pdd : (N, 2) m, m/s, m/s^2 in the base frame (held, at rest, from the last break on).
         """
         t = np.atleast_1d(np.asarray(t, float))
         b = self.breaks
@@ -170,14 +173,12 @@ class Plan:
         p = c[:, :, 0] + tau * (c[:, :, 1] + tau * (c[:, :, 2] + tau * c[:, :, 3]))
         pd = c[:, :, 1] + tau * (2 * c[:, :, 2] + 3 * tau * c[:, :, 3])
         pdd = 2 * c[:, :, 2] + 6 * tau * c[:, :, 3]
-        held = ((t < b[0]) | (t > b[-1]))[:, None]
+        held = ((t <= b[0]) | (t >= b[-1]))[:, None]  # as the engine: at rest outside the path
         return p, np.where(held, 0.0, pd), np.where(held, 0.0, pdd)
 
     def reference(self):
         """The plan as a :class:`neuroarm.references.TaskPath` (base frame, metres)."""
-        from neuroarm.references import TaskPath
-
-        return TaskPath(breaks=tuple(self.breaks.tolist()),
+        return PlannedPath(breaks=tuple(self.breaks.tolist()),
                         coefficients=tuple(tuple(tuple(ax) for ax in seg) for seg in self.coefficients.tolist()),
                         elbow=self.settings.elbow, min_abs_sin_q2=self.settings.min_abs_sin_q2)
 
@@ -195,6 +196,35 @@ class Plan:
         if mv.stroke >= 0:
             return f"pen-up travel to stroke {mv.stroke + 1} at {where}"
         return f"pen-up travel {'home' if mv.stroke == -1 else 'from home'} at {where}"
+
+
+class PlannedPath(TaskPath):
+    """A :class:`TaskPath` built by the planner: the same type, fields and parameter vector.
+
+    :meth:`parameters` repeats TaskPath's own check (reach and ``|sin q2|`` at every break and
+    midpoint) vectorised in numpy instead of through the compiled evaluator called from
+    Python, which numba compiles anew in every process (about a second); the planner has
+    already checked the whole path on a 1 ms grid (section 8.5).
+    """
+
+    def parameters(self, arm) -> np.ndarray:
+        rp = _ppoly_vector(_rk.TASK_PPOLY, 2, self.breaks, self.coefficients, self.elbow, arm.l1, arm.l2)
+        c = np.asarray(self.coefficients, float)
+        h = np.diff(np.asarray(self.breaks, float))[:, None, None] ** np.arange(c.shape[2])
+        pts = np.concatenate([c[:, :, 0], (c * h).sum(-1), (c * 0.5 ** np.arange(c.shape[2]) * h).sum(-1)])
+        l1, l2 = arm.l1, arm.l2
+        D = ((pts ** 2).sum(1) - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        bad = np.flatnonzero(np.abs(D) > 1 + 1e-12)
+        if bad.size:
+            x, y = pts[bad[0]]
+            raise KinematicsError(f"path point ({x:.4g}, {y:.4g}) m is outside the reachable annulus "
+                                  f"{abs(l1 - l2):.4g}..{l1 + l2:.4g} m")
+        sin2 = np.sqrt(1 - np.clip(D, -1, 1) ** 2)
+        if self.min_abs_sin_q2 > 0 and (sin2 < self.min_abs_sin_q2).any():
+            i = int(np.argmin(sin2))
+            raise KinematicsError(f"path point {i} has |sin q2| = {sin2[i]:.3g} < {self.min_abs_sin_q2}: "
+                                  f"the Jacobian is near singular")
+        return rp
 
 
 # --------------------------------------------------------------------------- time law
