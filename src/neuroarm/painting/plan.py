@@ -573,19 +573,23 @@ def check_plan(plan: Plan, arm) -> dict:
                     f"limits {math.degrees(qmin[j]):.1f}..{math.degrees(qmax[j]):.1f} deg")
     vlim = st.qdot_fraction * st.qdot_max
     for j in range(2):
-        i = int(np.argmax(np.abs(qd[:, j])))
-        if abs(qd[i, j]) > vlim:
+        bad = np.flatnonzero(np.abs(qd[:, j]) > vlim)
+        if bad.size:
+            i = int(bad[0])
             raise FeasibilityError(
                 f"{plan.describe(t[i])}: |qd_{j + 1}| = {abs(qd[i, j]):.2f} rad/s exceeds "
-                f"{st.qdot_fraction:g} qdot_max = {vlim:.2f} rad/s; lower the drawing or travel speed")
+                f"{st.qdot_fraction:g} qdot_max = {vlim:.2f} rad/s (peak {np.abs(qd[:, j]).max():.2f} rad/s); "
+                f"lower the drawing or travel speed")
     tmax = arm.torque_limit()
     for j in range(2):
-        i = int(np.argmax(np.abs(tau[:, j])))
         lim = st.torque_fraction * tmax[j]
-        if abs(tau[i, j]) > lim:
+        bad = np.flatnonzero(np.abs(tau[:, j]) > lim)
+        if bad.size:
+            i = int(bad[0])
             raise FeasibilityError(
                 f"{plan.describe(t[i])}: the inverse-dynamics torque |tau_{j + 1}| = {abs(tau[i, j]):.3g} N m "
-                f"exceeds {st.torque_fraction:g} tau_max = {lim:.3g} N m; lower the acceleration limit")
+                f"exceeds {st.torque_fraction:g} tau_max = {lim:.3g} N m (peak {np.abs(tau[:, j]).max():.3g} N m); "
+                f"lower the acceleration limit")
     return {
         "q_range_deg": np.degrees(np.stack([q.min(0), q.max(0)], 1)).tolist(),
         "qd_max_rad_s": np.abs(qd).max(0).tolist(),
