@@ -22,7 +22,8 @@ def bench_painting(controller: str | None = None, gains: str | None = None, warm
     Returns
     -------
     dict
-        wall_s (input file to files written), stage times, simulated drawing time, and the
+        process_wall_s (a new process running the command: imports, engine loaded from the
+        cache, files written), wall_s (the same inside a warm process), stage times, simulated drawing time, and the
         headline metrics.
     """
     from neuroarm.painting import paint, reference_drawing_path
@@ -46,7 +47,22 @@ def bench_painting(controller: str | None = None, gains: str | None = None, warm
         wall = time.perf_counter() - t0
         stages[mark[1]] = time.perf_counter() - mark[0]
         m = res.metrics
-    return {"wall_s": wall, **{f"{k}_s": v for k, v in stages.items()},
+        # the user's view: a new process on the warm on-disk cache, input file to files written
+        import subprocess
+        import sys
+
+        cmd = [sys.executable, "-c", "from neuroarm.painting.cli import app; app()", "paint",
+               str(reference_drawing_path()), "--out", str(Path(tmp) / "cli"), "--no-animation", "-q"]
+        if controller:
+            cmd += ["--controller", controller]
+        if gains:
+            cmd += ["--gains", gains]
+        t1 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        process_wall = time.perf_counter() - t1
+        if proc.returncode != 0:
+            raise RuntimeError(f"paint command failed: {proc.stderr.strip()}")
+    return {"process_wall_s": process_wall, "wall_s": wall, **{f"{k}_s": v for k, v in stages.items()},
             "engine_run_s": res.sim.meta.get("run_wall_time_s"), "drawing_time_s": m["drawing_time_s"],
             "controller": m["controller"], "gains": m["gains"], "hausdorff_mm": m["hausdorff_mm"],
             "mean_error_mm": m["mean_error_mm"], "status": m["status"]}

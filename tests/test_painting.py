@@ -322,3 +322,19 @@ def test_cli_errors_are_one_line_exit_2(tmp_path):
     assert r.exit_code == 2 and "no such file" in (r.stderr if hasattr(r, "stderr") else r.output)
     r = runner.invoke(app, ["paint", str(p), "-q", "-c", "bogus"])
     assert r.exit_code == 2 and "unknown controller 'bogus'" in (r.stderr if hasattr(r, "stderr") else r.output)
+
+
+def test_planned_path_is_the_core_task_path(ref_plan):
+    """The planner's TaskPath gives the core's parameter vector and the engine's values."""
+    from neuroarm.references import TaskPath
+
+    ref = ref_plan.reference()
+    assert isinstance(ref, TaskPath) and ref.type == "task_path"
+    assert np.array_equal(ref.parameters(ARM), TaskPath.parameters(ref, ARM))
+    t = np.concatenate([np.linspace(-1, ref_plan.duration + 1, 97), ref_plan.breaks[::50]])
+    ours = ref.evaluate(t, ARM)
+    core = TaskPath.evaluate(ref, t, ARM)
+    for a, b, tol in zip(ours, core, (1e-12, 1e-11, 1e-8)):
+        assert np.abs(a - b).max() < tol
+    q, qd, qdd, _, _ = joint_references(ref_plan, ARM, t)
+    assert np.abs(q - core[0]).max() < 1e-12

@@ -164,17 +164,7 @@ class Plan:
         -------
         p, pd, pdd : (N, 2) m, m/s, m/s^2 in the base frame (held, at rest, from the last break on).
         """
-        t = np.atleast_1d(np.asarray(t, float))
-        b = self.breaks
-        tc = np.clip(t, b[0], b[-1])
-        k = np.clip(np.searchsorted(b, tc, side="right") - 1, 0, len(b) - 2)
-        tau = (tc - b[k])[:, None]
-        c = self.coefficients[k]  # (N, 2, 4)
-        p = c[:, :, 0] + tau * (c[:, :, 1] + tau * (c[:, :, 2] + tau * c[:, :, 3]))
-        pd = c[:, :, 1] + tau * (2 * c[:, :, 2] + 3 * tau * c[:, :, 3])
-        pdd = 2 * c[:, :, 2] + 6 * tau * c[:, :, 3]
-        held = ((t <= b[0]) | (t >= b[-1]))[:, None]  # as the engine: at rest outside the path
-        return p, np.where(held, 0.0, pd), np.where(held, 0.0, pdd)
+        return ppoly_evaluate(self.breaks, self.coefficients, t)
 
     def reference(self):
         """The plan as a :class:`neuroarm.references.TaskPath` (base frame, metres)."""
@@ -198,14 +188,72 @@ class Plan:
         return f"pen-up travel {'home' if mv.stroke == -1 else 'from home'} at {where}"
 
 
+def ppoly_evaluate(breaks: np.ndarray, coefficients: np.ndarray, t):
+    """Value, first and second derivative of a piecewise cubic (the TaskPath layout), vectorised.
+
+    Held at rest (derivatives zero) at and beyond the first and last break, as in the engine.
+    Returns three (N, 2) arrays.
+    """
+    t = np.atleast_1d(np.asarray(t, float))
+    b = breaks
+    tc = np.clip(t, b[0], b[-1])
+    k = np.clip(np.searchsorted(b, tc, side="right") - 1, 0, len(b) - 2)
+    tau = (tc - b[k])[:, None]
+    c = coefficients[k]  # (N, 2, n_coef)
+    p = np.zeros(c.shape[:2])
+    pd = np.zeros_like(p)
+    pdd = np.zeros_like(p)
+    for j in range(c.shape[2] - 1, -1, -1):  # Horner, as the compiled evaluator
+        pdd = pdd * tau + 2.0 * pd
+        pd = pd * tau + p
+        p = p * tau + c[:, :, j]
+    held = ((t <= b[0]) | (t >= b[-1]))[:, None]  # at rest outside the path
+    return p, np.where(held, 0.0, pd), np.where(held, 0.0, pdd)
+
+
+def task_to_joint(p, pd, pdd, l1: float, l2: float, elbow: int):
+    """Section 2.5 vectorised: ``q = IK(p)``, ``qd = J^-1 pd``, ``qdd = J^-1 (pdd - Jdot qd)``.
+
+    Returns ``(q, qd, qdd, ok)``, (N, 2) each and ``ok`` (N,) False outside the annulus (NaN).
+    """
+    x, y = p[:, 0], p[:, 1]
+    D = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    ok = np.abs(D) <= 1 + 1e-12
+    D = np.clip(D, -1.0, 1.0)
+    q2 = np.arctan2(elbow * np.sqrt(1 - D * D), D)
+    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+    s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q1 + q2), np.cos(q1 + q2)
+    j11, j12, j21, j22 = -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
+    det = j11 * j22 - j12 * j21
+    with np.errstate(divide="ignore", invalid="ignore"):
+        qd1 = (j22 * pd[:, 0] - j12 * pd[:, 1]) / det
+        qd2 = (j11 * pd[:, 1] - j21 * pd[:, 0]) / det
+        w = qd1 + qd2
+        a11, a12 = -l1 * c1 * qd1 - l2 * c12 * w, -l2 * c12 * w
+        a21, a22 = -l1 * s1 * qd1 - l2 * s12 * w, -l2 * s12 * w
+        bx = pdd[:, 0] - (a11 * qd1 + a12 * qd2)
+        by = pdd[:, 1] - (a21 * qd1 + a22 * qd2)
+        qdd1 = (j22 * bx - j12 * by) / det
+        qdd2 = (j11 * by - j21 * bx) / det
+    q = np.stack([q1, q2], 1)
+    q[~ok] = np.nan
+    return q, np.stack([qd1, qd2], 1), np.stack([qdd1, qdd2], 1), ok
+
+
 class PlannedPath(TaskPath):
     """A :class:`TaskPath` built by the planner: the same type, fields and parameter vector.
 
     :meth:`parameters` repeats TaskPath's own check (reach and ``|sin q2|`` at every break and
     midpoint) vectorised in numpy instead of through the compiled evaluator called from
     Python, which numba compiles anew in every process (about a second); the planner has
-    already checked the whole path on a 1 ms grid (section 8.5).
+    already checked the whole path on a 1 ms grid (section 8.5).  :meth:`evaluate` likewise
+    gives the engine's values (to rounding) in numpy.
     """
+
+    def evaluate(self, t, arm):
+        p, pd, pdd = ppoly_evaluate(np.asarray(self.breaks, float), np.asarray(self.coefficients, float), t)
+        q, qd, qdd, _ = task_to_joint(p, pd, pdd, arm.l1, arm.l2, self.elbow)
+        return q, qd, qdd
 
     def parameters(self, arm) -> np.ndarray:
         rp = _ppoly_vector(_rk.TASK_PPOLY, 2, self.breaks, self.coefficients, self.elbow, arm.l1, arm.l2)
@@ -487,31 +535,8 @@ def joint_references(plan: Plan, arm, t: np.ndarray):
     Returns ``(q, qd, qdd, tau_id, reach_ok)`` with ``reach_ok`` (N,) False where the point is
     outside the annulus (angles NaN there).
     """
-    l1, l2 = arm.l1, arm.l2
     p, pd, pdd = plan.evaluate(t)
-    x, y = p[:, 0], p[:, 1]
-    D = (x * x + y * y - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    ok = np.abs(D) <= 1 + 1e-12
-    D = np.clip(D, -1.0, 1.0)
-    q2 = np.arctan2(plan.settings.elbow * np.sqrt(1 - D * D), D)
-    q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q1 + q2), np.cos(q1 + q2)
-    j11, j12, j21, j22 = -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
-    det = j11 * j22 - j12 * j21
-    with np.errstate(divide="ignore", invalid="ignore"):
-        qd1 = (j22 * pd[:, 0] - j12 * pd[:, 1]) / det
-        qd2 = (j11 * pd[:, 1] - j21 * pd[:, 0]) / det
-        w = qd1 + qd2
-        a11, a12 = -l1 * c1 * qd1 - l2 * c12 * w, -l2 * c12 * w
-        a21, a22 = -l1 * s1 * qd1 - l2 * s12 * w, -l2 * s12 * w
-        bx = pdd[:, 0] - (a11 * qd1 + a12 * qd2)
-        by = pdd[:, 1] - (a21 * qd1 + a22 * qd2)
-        qdd1 = (j22 * bx - j12 * by) / det
-        qdd2 = (j11 * by - j21 * bx) / det
-    q = np.stack([q1, q2], 1)
-    qd = np.stack([qd1, qd2], 1)
-    qdd = np.stack([qdd1, qdd2], 1)
-    q[~ok] = np.nan
+    q, qd, qdd, ok = task_to_joint(p, pd, pdd, arm.l1, arm.l2, plan.settings.elbow)
     return q, qd, qdd, inverse_dynamics(arm, q, qd, qdd), ok
 
 
