@@ -338,3 +338,14 @@ def test_planned_path_is_the_core_task_path(ref_plan):
         assert np.abs(a - b).max() < tol
     q, qd, qdd, _, _ = joint_references(ref_plan, ARM, t)
     assert np.abs(q - core[0]).max() < 1e-12
+
+
+def test_core_command_line_runs_paint(tmp_path, capsys):
+    from neuroarm import cli
+
+    p = _write(tmp_path, "empty.json", '{"strokes": [[[0, 0], [1, 0]]], "units": "yd"}')
+    with pytest.raises(SystemExit) as ex:
+        cli.main(["paint", str(p), "-q", "-c", "computed-torque"])
+    assert ex.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("neuroarm: error:") and "units must be one of" in err and "\n" not in err

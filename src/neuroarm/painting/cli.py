@@ -4,11 +4,12 @@ The core's command line registers it with one line::
 
     app.command("paint")(paint_command)
 
-Errors are printed on one line (``error: ...``) and end the command with exit status 2.
+Errors are printed on one line (``neuroarm: error: ...``) and end the command with exit status 2.
 """
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -71,7 +72,7 @@ def paint_command(
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
             with Progress(TextColumn("{task.description:<11}"), BarColumn(), TimeElapsedColumn(),
-                          transient=False) as bar:
+                          transient=True) as bar:
                 task = bar.add_task("starting", total=len(STAGES))
                 seen: list[str] = []
 
@@ -84,16 +85,18 @@ def paint_command(
                 result = paint(input, out, progress=progress, **kwargs)
                 bar.update(task, completed=len(STAGES), description="done")
     except NeuroarmError as err:
-        typer.echo(f"error: {' '.join(str(err).split())}", err=True)
-        raise typer.Exit(2)
+        typer.echo(f"neuroarm: error: {' '.join(str(err).split())}", err=True)
+        # SystemExit rather than typer.Exit: it keeps its status through callers that run the
+        # app with standalone_mode=False (where click returns an Exit's code instead)
+        sys.exit(2)
     m = result.metrics
     if not quiet:
         typer.echo(f"{m['input']}: Hausdorff {m['hausdorff_mm']:.3f} mm, mean {m['mean_error_mm']:.3f} mm, "
                    f"coverage {100 * m['coverage_1mm']:.1f} %, spurious {100 * m['spurious_1mm']:.2f} %, "
                    f"drawing {m['drawing_time_s']:.1f} s, status {m['status']} -> {out}")
     if m["status"] != "ok":
-        typer.echo(f"error: the run did not finish cleanly: {m['status']} {m['message']}".rstrip(), err=True)
-        raise typer.Exit(1)
+        typer.echo(f"neuroarm: error: the run did not finish cleanly: {m['status']} {m['message']}".rstrip(), err=True)
+        sys.exit(1)
 
 
 app = typer.Typer(add_completion=False, help="Painting with the 2-DOF painter arm.")
