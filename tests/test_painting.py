@@ -349,3 +349,14 @@ def test_core_command_line_runs_paint(tmp_path, capsys):
     assert ex.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("neuroarm: error:") and "units must be one of" in err and "\n" not in err
+
+
+def test_animation_gif(tmp_path):
+    from PIL import Image
+
+    p = _write(tmp_path, "two.json", json.dumps({"strokes": [[[20, 20], [40, 20]], [[20, 60], [40, 60]]]}))
+    res = paint(p, tmp_path / "o", controller="computed-torque")
+    with Image.open(res.files["drawing"]) as im:
+        assert im.n_frames == pytest.approx(10 * res.plan.t_final, abs=2)  # 10 frames per simulated second
+    assert sorted(f.name for f in (tmp_path / "o").iterdir()) == ["canvas.png", "drawing.gif", "joint_setpoints.csv",
+                                                                   "metrics.json"]
