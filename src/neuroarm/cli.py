@@ -137,7 +137,10 @@ def main(argv=None) -> None:
     _register_reproductions()
     _register_paint()
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)
+        # without standalone mode the parser returns a command's exit code instead of exiting
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except NeuroarmError as err:
         typer.echo(f"neuroarm: error: {err}", err=True)
         sys.exit(2)

@@ -39,14 +39,22 @@ def cache_dir() -> Path:
     return Path(base) / "neuroarm"
 
 
+# Everything compiled code can reach: an edit here must never run from a stale engine, while an
+# edit of the command line, the scenarios or the figures keeps the compiled engines.
+_KERNEL_SOURCES = ("_jit.py", "disturbances.py", "plants", "kinematics", "references", "approximators",
+                   "controllers", "sim/loop.py")
+
+
 @lru_cache(maxsize=1)
 def source_hash() -> str:
-    """Hash of every neuroarm source file and the numba version (part of each module's name)."""
+    """Hash of the kernel sources and the numba version (part of each engine module's name)."""
     h = hashlib.sha256(numba.__version__.encode())
     root = Path(neuroarm.__file__).parent
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
+    for entry in _KERNEL_SOURCES:
+        target = root / entry
+        for path in sorted(target.rglob("*.py")) if target.is_dir() else [target]:
+            h.update(str(path.relative_to(root)).encode())
+            h.update(path.read_bytes())
     return h.hexdigest()[:16]
 
 

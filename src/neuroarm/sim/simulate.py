@@ -63,8 +63,7 @@ class Problem:
         self.schedule = schedule_parameters(list(changes), plant) if changes else np.zeros((0, 3))
         self.tau_max = plant.torque_limit()
 
-        q_ref0, _, _ = reference.evaluate(0.0, plant)
-        q0 = q_ref0[0] if q0 is None else np.asarray(q0, dtype=float)
+        q0 = reference.evaluate(0.0, plant)[0][0] if q0 is None else np.asarray(q0, dtype=float)
         qd0 = np.zeros(n) if qd0 is None else np.asarray(qd0, dtype=float)
         for name, v in (("sim.q0", q0), ("sim.qd0", qd0)):
             if v.shape != (n,) or not np.all(np.isfinite(v)):

@@ -68,8 +68,10 @@ def bench_painting(controller: str | None = None, gains: str | None = None, warm
             "mean_error_mm": m["mean_error_mm"], "status": m["status"]}
 
 
-if __name__ == "__main__":
-    import json
-    import sys
-
-    print(json.dumps(bench_painting(*(sys.argv[1:3])), indent=2))
+def run(quick: bool = False) -> dict:
+    """Figures for ``neuroarm bench``: the reference drawing with the painting defaults."""
+    figures = bench_painting()
+    return {"paint_reference_process_wall_s": figures["process_wall_s"],
+            "paint_reference_in_process_wall_s": figures["wall_s"],
+            "paint_reference_engine_run_s": figures["engine_run_s"],
+            "paint_reference_controller": f"{figures['controller']}/{figures['gains']}"}
