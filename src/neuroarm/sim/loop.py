@@ -66,91 +66,107 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
     arrays on (see :mod:`neuroarm._jit`).
     """
     nx = x0.shape[0]
-    n_stages = 4 if method == 0 else 1
     pp = pp0.copy()
     x = x0.copy()
     xt = np.empty(nx)
-    dx = np.zeros(nx)
-    ks = np.empty((4, nx))
+    k1 = np.zeros(nx)
+    k2 = np.zeros(nx)
+    k3 = np.zeros(nx)
+    k4 = np.zeros(nx)
     ref = np.empty(3 * n)
     tau_cmd = np.empty(n)
     tau = np.empty(n)
     taud = np.empty(n)
     tau_net = np.empty(n)
-    xc_rate = np.zeros(nx)  # sampled mode: the controller's state derivative at the last sample
     sampled = control_every > 0
+    continuous = not sampled
+    n_int = 2 * n if sampled else nx  # sampled: the controller state moves by Euler, once a period
     next_change = 0
     n_log = 0
     status = STATUS_OK
     h = dt
     k = 0
-    # k == n_steps is a last pass that only evaluates and logs the final state, so that every
-    # kernel has a single call site (each call site inlines the kernel's whole body).
+    # The four RK4 stages are written out: a loop over stages measured 40 % slower.  Each stage
+    # evaluates the law (continuous mode), the disturbance and the plant at its own time.
+    # k == n_steps is a last pass that evaluates and logs the final state.
     while k <= n_steps:
         t = k * dt
         final = k == n_steps
         while next_change < schedule.shape[0] and schedule[next_change, 0] <= t + 1e-9 * dt:
             pp[int(schedule[next_change, 1])] = schedule[next_change, 2]
             next_change += 1
-        sample = (not sampled) or k % control_every == 0 or final
+        sample = continuous or k % control_every == 0 or final
         log = k % save_every == 0 or final
-        for stage in range(n_stages):
-            if stage == 0:
-                ts = t
-                for i in range(nx):
-                    xt[i] = x[i]
-            elif stage == 3:
-                ts = t + h
-                for i in range(nx):
-                    xt[i] = x[i] + h * ks[2, i]
-            else:
-                ts = t + 0.5 * h
-                for i in range(nx):
-                    xt[i] = x[i] + 0.5 * h * ks[stage - 1, i]
-            if not sampled or stage == 0:
-                if not sampled or sample or log:
-                    reference_eval(rp, ts, ref)
-                if sample:
-                    controller_step(cp, ts, xt, ref, tau_cmd, dx)
-                    for i in range(n):
-                        tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-                    if sampled:
-                        for i in range(2 * n, nx):
-                            xc_rate[i] = dx[i]
-            disturbance_eval(dp, ts, taud)
-            if stage == 0 and log:
-                if final and t_log.shape[0] <= n_log:
-                    break
-                t_log[n_log] = t
-                for i in range(nx):
-                    x_log[n_log, i] = x[i]
-                for i in range(3 * n):
-                    ref_log[n_log, i] = ref[i]
-                for i in range(n):
-                    taucmd_log[n_log, i] = tau_cmd[i]
-                    tau_log[n_log, i] = tau[i]
-                    taud_log[n_log, i] = taud[i]
-                n_log += 1
-            if final:
-                break
+        # stage 1 at (t, x); in sampled mode k1's controller part keeps the rate of the period
+        if sample or log:
+            reference_eval(rp, t, ref)
+        if sample:
+            controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, dx)
+                tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+        disturbance_eval(dp, t, taud)
+        if log:
+            if final and t_log.shape[0] <= n_log:
+                break
+            t_log[n_log] = t
             for i in range(nx):
-                ks[stage, i] = dx[i]
+                x_log[n_log, i] = x[i]
+            for i in range(3 * n):
+                ref_log[n_log, i] = ref[i]
+            for i in range(n):
+                taucmd_log[n_log, i] = tau_cmd[i]
+                tau_log[n_log, i] = tau[i]
+                taud_log[n_log, i] = taud[i]
+            n_log += 1
         if final:
             break
-        n_int = 2 * n if sampled else nx
-        if n_stages == 1:
+        for i in range(n):
+            tau_net[i] = tau[i] - taud[i]
+        plant_state_derivative(pp, x, tau_net, k1)
+        if method == 1:
             for i in range(n_int):
-                x[i] += h * ks[0, i]
+                x[i] += h * k1[i]
         else:
+            # stage 2 at t + h/2
+            th = t + 0.5 * h
             for i in range(n_int):
-                x[i] += (h / 6.0) * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+                xt[i] = x[i] + 0.5 * h * k1[i]
+            if continuous:
+                reference_eval(rp, th, ref)
+                controller_step(cp, th, xt, ref, tau_cmd, k2)
+                for i in range(n):
+                    tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+            disturbance_eval(dp, th, taud)
+            for i in range(n):
+                tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, xt, tau_net, k2)
+            # stage 3 at t + h/2 (the reference and disturbance are those of stage 2)
+            for i in range(n_int):
+                xt[i] = x[i] + 0.5 * h * k2[i]
+            if continuous:
+                controller_step(cp, th, xt, ref, tau_cmd, k3)
+                for i in range(n):
+                    tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+                    tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, xt, tau_net, k3)
+            # stage 4 at t + h
+            for i in range(n_int):
+                xt[i] = x[i] + h * k3[i]
+            if continuous:
+                reference_eval(rp, t + h, ref)
+                controller_step(cp, t + h, xt, ref, tau_cmd, k4)
+                for i in range(n):
+                    tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
+            disturbance_eval(dp, t + h, taud)
+            for i in range(n):
+                tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, xt, tau_net, k4)
+            for i in range(n_int):
+                x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if sampled and (k + 1) % control_every == 0:
             period = control_every * dt
             for i in range(2 * n, nx):
-                x[i] += period * xc_rate[i]
+                x[i] += period * k1[i]
         k += 1
         for i in range(nx):
             v = x[i]
