@@ -145,9 +145,9 @@ class HORNN(StrictModel):
         return 1.0 / (1.0 + np.exp(-self.slope * v)) + self.epsilon
 
     def features(self, x) -> np.ndarray:
-        """``z(x)``, (L,): ``z_k = prod_j S(x_j)^d_kj``."""
+        """``z(x)``, (L,) for x (n,), or (N, L) for a stack of states (N, n): ``z_k = prod_j S(x_j)^d_kj``."""
         s = self.sigmoid(x)
-        return np.prod(s[None, :] ** self.exponents(), axis=1)
+        return np.prod(s[..., None, :] ** self.exponents(), axis=-1)
 
     def lipschitz(self) -> float:
         """A Lipschitz constant ``L_phi`` of ``z`` in the Euclidean norm.

@@ -411,7 +411,7 @@ class SanchezHORNN(Controller):
             nW = np.linalg.norm(W.reshape(len(W), -1), axis=1)
         gam = np.diag(net.Gamma())
         c = 1.0 + (self.lphi() * float(np.max(gam)) * nW) ** 2
-        phi = np.stack([net.features(a) - net.features(b) for a, b in zip(xp, xr)]) if len(xp) else xp
+        phi = net.features(xp) - net.features(xr)
         a_plus_i = np.diag(net.A()) + 1.0
         lf = np.einsum("ni,ni->n", e, e * a_plus_i) + np.einsum("ni,nik,nk->n", e, W, phi * gam)
         pe = e @ net.projector().T
