@@ -70,11 +70,14 @@ def default_network() -> HORNN:
 # ---------------------------------------------------------------------- compiled helpers
 @njit(cache=False)
 def spectral_norm_sq(w00, w01, w02, w03, w10, w11, w12, w13, w20, w21, w22, w23, w30, w31, w32, w33):
-    """Largest eigenvalue of ``B = W W^T`` for a 4 x 4 ``W`` given row by row (= |W|_2^2).
+    """Largest eigenvalue ``lambda_1`` of ``B = W W^T`` for a 4 x 4 ``W`` given row by row (= |W|_2^2).
 
-    Newton's method on the characteristic polynomial started from ``tr B``: every root is real and
-    non-negative, so from above the largest root the iteration decreases monotonically onto it.
-    Scalar arguments, compiled once rather than inlined (it is long; a call costs a few ns).
+    Newton's method on ``p(lam) = det(lam I - B)`` from above, ``lam <- lam - 1 / tr((lam I - B)^-1)``,
+    started at ``min(tr B, |B|_F) >= lambda_1``.  With every root real, the step never passes ``lambda_1``; the
+    trace of the inverse comes from a Cholesky factor of ``lam I - B`` (positive definite above
+    ``lambda_1``), which is backward stable, so even a repeated largest eigenvalue is found to
+    rounding accuracy (convergence is then linear, at rate 1 - 1/multiplicity).  Scalar arguments,
+    compiled once rather than inlined (it is long; a call costs a few ns).
     """
     b00 = w00 * w00 + w01 * w01 + w02 * w02 + w03 * w03
     b11 = w10 * w10 + w11 * w11 + w12 * w12 + w13 * w13
@@ -86,41 +89,53 @@ def spectral_norm_sq(w00, w01, w02, w03, w10, w11, w12, w13, w20, w21, w22, w23,
     b12 = w10 * w20 + w11 * w21 + w12 * w22 + w13 * w23
     b13 = w10 * w30 + w11 * w31 + w12 * w32 + w13 * w33
     b23 = w20 * w30 + w21 * w31 + w22 * w32 + w23 * w33
-    c1 = b00 + b11 + b22 + b33
-    if c1 <= 0.0:
+    lam = b00 + b11 + b22 + b33
+    if lam <= 0.0:
         return 0.0
-    c2 = (b00 * b11 - b01 * b01 + b00 * b22 - b02 * b02 + b00 * b33 - b03 * b03
-          + b11 * b22 - b12 * b12 + b11 * b33 - b13 * b13 + b22 * b33 - b23 * b23)
-    # principal 3 x 3 minors
-    m012 = (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
-    m013 = (b00 * (b11 * b33 - b13 * b13) - b01 * (b01 * b33 - b13 * b03) + b03 * (b01 * b13 - b11 * b03))
-    m023 = (b00 * (b22 * b33 - b23 * b23) - b02 * (b02 * b33 - b23 * b03) + b03 * (b02 * b23 - b22 * b03))
-    m123 = (b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13))
-    c3 = m012 + m013 + m023 + m123
-    # det B = det(W)^2, det W by the Laplace expansion in 2 x 2 minors of rows (0, 1) and (2, 3)
-    s0 = w00 * w11 - w10 * w01
-    s1 = w00 * w12 - w10 * w02
-    s2 = w00 * w13 - w10 * w03
-    s3 = w01 * w12 - w11 * w02
-    s4 = w01 * w13 - w11 * w03
-    s5 = w02 * w13 - w12 * w03
-    k5 = w22 * w33 - w32 * w23
-    k4 = w21 * w33 - w31 * w23
-    k3 = w21 * w32 - w31 * w22
-    k2 = w20 * w33 - w30 * w23
-    k1 = w20 * w32 - w30 * w22
-    k0 = w20 * w31 - w30 * w21
-    dw = s0 * k5 - s1 * k4 + s2 * k3 + s3 * k2 - s4 * k1 + s5 * k0
-    c4 = dw * dw
-    lam = c1
-    for _ in range(100):
-        p = (((lam - c1) * lam + c2) * lam - c3) * lam + c4
-        dp = ((4.0 * lam - 3.0 * c1) * lam + 2.0 * c2) * lam - c3
-        if p <= 0.0 or dp <= 0.0:
+    # |B|_F >= lambda_1 as well, and much closer when W is nearly rank one (as learnt weights are)
+    fro = math.sqrt(b00 * b00 + b11 * b11 + b22 * b22 + b33 * b33
+                    + 2.0 * (b01 * b01 + b02 * b02 + b03 * b03 + b12 * b12 + b13 * b13 + b23 * b23))
+    lam = min(lam, fro)
+    for _ in range(400):
+        # Cholesky factor L of M = lam I - B; a non-positive pivot means lam is at lambda_1 to rounding
+        d0 = lam - b00
+        if d0 <= 0.0:
             break
-        step = p / dp
+        l00 = math.sqrt(d0)
+        l10 = -b01 / l00
+        l20 = -b02 / l00
+        l30 = -b03 / l00
+        d1 = lam - b11 - l10 * l10
+        if d1 <= 0.0:
+            break
+        l11 = math.sqrt(d1)
+        l21 = (-b12 - l20 * l10) / l11
+        l31 = (-b13 - l30 * l10) / l11
+        d2 = lam - b22 - l20 * l20 - l21 * l21
+        if d2 <= 0.0:
+            break
+        l22 = math.sqrt(d2)
+        l32 = (-b23 - l30 * l20 - l31 * l21) / l22
+        d3 = lam - b33 - l30 * l30 - l31 * l31 - l32 * l32
+        if d3 <= 0.0:
+            break
+        l33 = math.sqrt(d3)
+        # tr(M^-1) = |L^-1|_F^2
+        x00 = 1.0 / l00
+        x11 = 1.0 / l11
+        x22 = 1.0 / l22
+        x33 = 1.0 / l33
+        x10 = -(l10 * x00) * x11
+        x21 = -(l21 * x11) * x22
+        x20 = -(l20 * x00 + l21 * x10) * x22
+        x32 = -(l32 * x22) * x33
+        x31 = -(l31 * x11 + l32 * x21) * x33
+        x30 = -(l30 * x00 + l31 * x10 + l32 * x20) * x33
+        tr = (x00 * x00 + x11 * x11 + x22 * x22 + x33 * x33 + x10 * x10 + x21 * x21 + x20 * x20
+              + x32 * x32 + x31 * x31 + x30 * x30)
+        step = 1.0 / tr
         lam -= step
-        if step <= 1e-15 * lam:
+        if step <= 1e-16 * lam:
             break
     return lam
 
