@@ -90,7 +90,7 @@ def test_check4_energy_conserved_without_input():
     def energy(s):
         return 0.5 * s[2:] @ ARM.mass_matrix(s[:2]) @ s[2:] + ARM.potential_energy(s[:2])
 
-    s0 = [0.3, 1.0, 0.5, -1.0]
+    s0 = np.array([0.3, 1.0, 0.5, -1.0])
     sol = solve_ivp(f, (0, 5), s0, method="DOP853", rtol=1e-13, atol=1e-13)
     drift = abs(energy(sol.y[:, -1]) - energy(s0)) / abs(energy(s0))
     assert drift < 1e-8
@@ -303,3 +303,23 @@ def test_scenario_files_meet_their_bands(sid):
     assert sc.config.source.get("paper") and sc.config.expected
     _, metrics = run_scenario(sc)
     assert check_expected(metrics, sc.config.expected) == []
+
+
+def test_reproduction_is_registered():
+    from neuroarm.reproduce import REPRODUCTIONS
+
+    assert "sanchez-2002" in REPRODUCTIONS
+
+
+@pytest.mark.slow
+def test_reproduction_writes_figures_and_report(tmp_path):
+    from neuroarm.reproduce import REPRODUCTIONS
+
+    report = REPRODUCTIONS["sanchez-2002"](tmp_path)
+    text = report.read_text()
+    assert "## What the paper's set-up does" in text
+    for name in ("s1", "s2", "s0-as-printed", "s1-frozen-weights", "s1-sampled-0.5ms", "s1-sampled-1ms"):
+        assert f"[{name}]" in text
+    assert "| diverged |" in text and "no:" not in text
+    for fig in ("fig1_positions", "fig2_torques", "fig3_perturbation", "fig4_errors"):
+        assert (tmp_path / f"{fig}.png").stat().st_size > 1000
