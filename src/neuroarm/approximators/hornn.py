@@ -212,9 +212,9 @@ def feature(hp, h, k, src, off, pm):
 
     Notes
     -----
-    A separately compiled function (not inlined): it serves the general high-order case, whose
-    loops would otherwise be copied into every engine; first-order networks should call
-    :func:`activation` on the entries directly.
+    Plain ``njit`` rather than ``@kernel``: it serves the general high-order case, whose loops
+    would otherwise be copied into the engine's numba IR at every call site (LLVM may still
+    inline it); first-order networks should call :func:`activation` on the entries directly.
     """
     kind = int(hp[h + P_KIND])
     slope = hp[h + P_SLOPE]

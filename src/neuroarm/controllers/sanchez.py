@@ -40,7 +40,7 @@ from pydantic import Field, model_validator
 
 from numba import njit
 
-from neuroarm._jit import kernel
+from neuroarm._jit import kernel, step_kernel
 from neuroarm.approximators.hornn import HORNN, P_EPS, P_FIRST, P_KIND, P_SLOPE, activation, feature
 from neuroarm.controllers.base import Controller, register_controller
 
@@ -76,8 +76,8 @@ def spectral_norm_sq(w00, w01, w02, w03, w10, w11, w12, w13, w20, w21, w22, w23,
     started at ``min(tr B, |B|_F) >= lambda_1``.  With every root real, the step never passes ``lambda_1``; the
     trace of the inverse comes from a Cholesky factor of ``lam I - B`` (positive definite above
     ``lambda_1``), which is backward stable, so even a repeated largest eigenvalue is found to
-    rounding accuracy (convergence is then linear, at rate 1 - 1/multiplicity).  Scalar arguments,
-    compiled once rather than inlined (it is long; a call costs a few ns).
+    rounding accuracy (convergence is then linear, at rate 1 - 1/multiplicity).  Scalar arguments
+    and plain ``njit``: not copied into the engine's numba IR (it is long), left to LLVM to inline.
     """
     b00 = w00 * w00 + w01 * w01 + w02 * w02 + w03 * w03
     b11 = w10 * w10 + w11 * w11 + w12 * w12 + w13 * w13
@@ -155,7 +155,7 @@ def weight_norm_sq(cp, x):
     return s
 
 
-@kernel
+@step_kernel
 def sanchez_step(cp, t, x, ref, tau, dx):
     """Control law (P-26), identifier (R-1) and learning law (P-20) for the two-link arm.
 
