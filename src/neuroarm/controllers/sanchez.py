@@ -135,7 +135,7 @@ def spectral_norm_sq(w00, w01, w02, w03, w10, w11, w12, w13, w20, w21, w22, w23,
               + x32 * x32 + x31 * x31 + x30 * x30)
         step = 1.0 / tr
         lam -= step
-        if step <= 1e-16 * lam:
+        if step <= 1e-15 * lam:  # within a few units in the last place
             break
     return lam
 
