@@ -8,3 +8,7 @@ from neuroarm.controllers.baselines import PD, ComputedTorque, PDGravity
 
 __all__ = ["Controller", "CONTROLLERS", "register_controller", "controller_from_dict", "PD", "PDGravity",
            "ComputedTorque"]
+from neuroarm.controllers.fat import FATAdaptive  # noqa: E402  (painter-2dof)
+from neuroarm.controllers.lewis_nn import LewisNN  # noqa: E402  (painter-2dof)
+
+__all__ += ["FATAdaptive", "LewisNN"]

@@ -1,0 +1,7 @@
+"""Function approximators shared by the adaptive controllers (numpy reference forms plus
+scalar compiled helpers the controller kernels call)."""
+
+from neuroarm.approximators.fourier import FourierBasis, fourier_term
+from neuroarm.approximators.mlp import MLP, sigmoid_and_slope
+
+__all__ = ["FourierBasis", "fourier_term", "MLP", "sigmoid_and_slope"]
