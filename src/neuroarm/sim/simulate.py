@@ -13,6 +13,7 @@ from neuroarm.sim import engine
 from neuroarm.sim.result import SimResult
 
 METHODS = {"rk4": 0, "euler": 1}
+STIFF_METHODS = ("lsoda", "radau", "bdf")  # scipy reference integrators, see neuroarm.sim.stiff
 _STATUS_TEXT = {1: "a state became NaN or infinite", 2: "a state exceeded the divergence bound"}
 
 
@@ -124,7 +125,7 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
 
 
 def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
-             method: Literal["rk4", "euler"] = "rk4", control_period: float | None = None, save_every: int = 1,
+             method: Literal["rk4", "euler", "lsoda", "radau", "bdf"] = "rk4", control_period: float | None = None, save_every: int = 1,
              disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
              engine: Literal["compiled", "python"] = "compiled", meta: dict | None = None) -> SimResult:
     """Simulate the closed loop ``arm + controller`` tracking ``reference``.
@@ -143,8 +144,9 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
         Initial joint state; default at rest on the reference start, ``q_d(0)``.
     xc0 : (n_xc,) array_like, optional
         Initial controller state; default :meth:`Controller.initial_state`.
-    method : {"rk4", "euler"}
-        Fixed-step integrator.
+    method : {"rk4", "euler", "lsoda", "radau", "bdf"}
+        Fixed-step integrator, or a scipy stiff-capable reference solver (:mod:`neuroarm.sim.stiff`;
+        continuous control only, ``dt`` is then the logging step).
     control_period : float, optional
         None: continuous control, the law evaluated at every integrator stage (as the Lyapunov
         proofs assume).  A multiple of ``dt``: sampled control; the torque is held over the
@@ -164,6 +166,13 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
     SimResult
         Status ``ok``, or ``diverged`` with the time, the offending state and the samples before.
     """
+    if isinstance(method, str) and method.lower() in STIFF_METHODS:
+        from neuroarm.sim.stiff import run_stiff
+
+        problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
+                          method="rk4", control_period=control_period, save_every=save_every,
+                          disturbance=disturbance, changes=changes, bound=bound, engine=engine)
+        return run_stiff(problem, method, meta=meta)
     problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
                       method=method, control_period=control_period, save_every=save_every,
                       disturbance=disturbance, changes=changes, bound=bound, engine=engine)
