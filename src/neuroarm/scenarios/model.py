@@ -26,7 +26,7 @@ class SimSection(StrictModel):
 
     t_final: float = Field(gt=0, description="s")
     dt: float = Field(gt=0, description="s")
-    method: Literal["rk4", "euler"] = "rk4"
+    method: Literal["rk4", "euler", "lsoda", "radau", "bdf"] = "rk4"
     control_period: float | None = Field(default=None, gt=0)
     save_every: int = Field(default=1, ge=1)
     q0: Vector | None = None
