@@ -21,11 +21,6 @@ reproduce_app = typer.Typer(add_completion=False, no_args_is_help=True,
 app.add_typer(reproduce_app, name="reproduce")
 
 
-def _fail(message: str) -> None:
-    typer.echo(f"neuroarm: error: {message}", err=True)
-    raise typer.Exit(2)
-
-
 class _Bar:
     """Progress hook drawing a rich progress bar on stderr."""
 
@@ -142,7 +137,10 @@ def main(argv=None) -> None:
     _register_reproductions()
     _register_paint()
     try:
-        app(args=argv, standalone_mode=False)
+        code = app(args=argv, standalone_mode=False)
+        # without standalone mode the parser returns a command's exit code instead of exiting
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except NeuroarmError as err:
         typer.echo(f"neuroarm: error: {err}", err=True)
         sys.exit(2)
@@ -151,10 +149,9 @@ def main(argv=None) -> None:
     except (typer.Abort, KeyboardInterrupt):
         typer.echo("neuroarm: interrupted", err=True)
         sys.exit(130)
-    except Exception as err:  # click usage errors
-        import click
-
-        if isinstance(err, click.ClickException):
+    except Exception as err:
+        # usage errors of the command-line parser (typer ships its own copy of click's classes)
+        if hasattr(err, "format_message") and hasattr(err, "exit_code"):
             typer.echo(f"neuroarm: error: {err.format_message()}", err=True)
             sys.exit(2)
         raise
