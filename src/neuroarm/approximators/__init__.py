@@ -1,3 +1,8 @@
-"""Function approximators used by the adaptive controllers."""
+"""Function approximators shared by the adaptive controllers (numpy reference forms plus
+scalar compiled helpers the controller kernels call)."""
 
-from neuroarm.approximators.hornn import HORNN  # noqa: F401
+from neuroarm.approximators.fourier import FourierBasis, fourier_term
+from neuroarm.approximators.hornn import HORNN
+from neuroarm.approximators.mlp import MLP, sigmoid_and_slope
+
+__all__ = ["FourierBasis", "fourier_term", "HORNN", "MLP", "sigmoid_and_slope"]
