@@ -65,7 +65,7 @@ def batch_steps_per_s(n_runs: int = 1000, repeats: int = 3) -> float:
     sc = _workload()
     s = sc.config.sim
     problem = prepare(sc.plant, sc.controller, sc.reference, t_final=s.t_final, dt=s.dt, q0=s.q0, qd0=s.qd0,
-                      control_period=s.control_period, disturbance=sc.config.disturbance, save_every=problem_save(s))
+                      control_period=s.control_period, disturbance=sc.config.disturbance)
     m2 = np.random.default_rng(12345).uniform(2.3, 4.0, n_runs)
     pps = np.tile(problem.pp, (n_runs, 1))
     pps[:, pk.M2] = m2
@@ -76,10 +76,6 @@ def batch_steps_per_s(n_runs: int = 1000, repeats: int = 3) -> float:
         simulate_batch(problem, pps)
         walls.append(time.perf_counter() - w)
     return n_runs * problem.n_steps / statistics.median(walls)
-
-
-def problem_save(sim) -> int:
-    return int(round(sim.t_final / sim.dt))
 
 
 def first_run_s() -> float:

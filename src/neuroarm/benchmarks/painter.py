@@ -7,25 +7,14 @@ warm-up run that compiles (or loads) the engine.  The headline figure is the 10 
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
+
+from neuroarm.bench import cpu_median
 
 from neuroarm.controllers.painter_gains import painter_controller
 from neuroarm.plants.two_link import arm_from_preset
 from neuroarm.references.models import JointSinusoid
 from neuroarm.sim import simulate
-
-
-def _cpu(fn, repeats: int) -> float:
-    fn()  # warm-up: compilation or cache load
-    times = []
-    for _ in range(repeats):
-        t0 = time.process_time()
-        fn()
-        times.append(time.process_time() - t0)
-    return statistics.median(times)
 
 
 def bench_painter(quick: bool = False) -> dict[str, float]:
@@ -36,14 +25,14 @@ def bench_painter(quick: bool = False) -> dict[str, float]:
     out = {}
     for kind, label in (("nn-b", "nnb"), ("fat", "fat")):
         ctrl = painter_controller(kind, "t")
-        out[f"painter_{label}_t_e2_10s_rk4_cpu_s"] = _cpu(
+        out[f"painter_{label}_t_e2_10s_rk4_cpu_s"] = cpu_median(
             lambda c=ctrl: simulate(arm, c, e2, t_final=10.0, dt=2e-4, save_every=5), repeats)
     ctrl = painter_controller("nn-b", "t")
-    out["painter_nnb_t_e2_10s_1khz_cpu_s"] = _cpu(
+    out["painter_nnb_t_e2_10s_1khz_cpu_s"] = cpu_median(
         lambda: simulate(arm, ctrl, e2, t_final=10.0, dt=2e-4, control_period=1e-3, save_every=5), repeats)
     return out
 
 
-if __name__ == "__main__":
-    for key, value in bench_painter().items():
-        print(f"{key:40s} {value:.4f}")
+def run(quick: bool = False) -> dict[str, float]:
+    """Figures for ``neuroarm bench``."""
+    return bench_painter(quick=quick)

@@ -7,21 +7,10 @@ the figures as JSON.
 from __future__ import annotations
 
 import json
-import statistics
-import time
+
+from neuroarm.bench import cpu_median
 
 SCENARIO = "sanchez-2002/s1"
-
-
-def _cpu_median(fn, repeats: int, warmup: int = 1) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        c = time.process_time()
-        fn()
-        times.append(time.process_time() - c)
-    return statistics.median(times)
 
 
 def run(quick: bool = False) -> dict:
@@ -45,15 +34,10 @@ def run(quick: bool = False) -> dict:
                         disturbance=sc.config.disturbance, bound=s.bound)
 
     repeats = 5 if quick else 11
-    cpu = _cpu_median(once, repeats)
+    cpu = cpu_median(once, repeats)
     steps = int(round(s.t_final / s.dt))
     return {"sanchez_s1_cpu_s": cpu, "sanchez_s1_steps": steps, "sanchez_s1_us_per_step": 1e6 * cpu / steps,
             "sanchez_s1_repeats": repeats}
-
-
-def bench_sanchez(quick: bool = False) -> dict:
-    """Alias of :func:`run`."""
-    return run(quick=quick)
 
 
 if __name__ == "__main__":  # pragma: no cover
