@@ -1,0 +1,307 @@
+"""Kim & Lewis (2000): H-J-B optimal computed-torque control (OCTC) and the CMAC controller.
+
+Errors ``e = q_d - q``, ``de = qd_d - qd`` (9), filtered error ``r = de + Lam e`` (10),
+``z = [e, r]``.  Both controllers take the weights ``Q11, Q12, Q22`` of the cost (21)-(22) and
+obtain ``K, Lam, R`` from Theorem 1 (:func:`neuroarm.controllers.hjb_design.hjb_design`).
+
+* :class:`OCTC`, eq. (34): ``tau = h_hat(x) + R^-1 r`` with the robot function (12)
+  ``h = M (qdd_d + Lam de) + V_m (qd_d + Lam e) + F_v qd + f_c + g + tau_d`` evaluated on the
+  controller's model of the arm (which may omit terms).
+* :class:`CMACController`, eqs. (40), (44), (45): ``tau = W^T phi(x) + R^-1 r + k_z r / (||r|| + delta)``
+  and ``dW/dt = Gamma (phi r^T - kappa ||z|| W)``, the weights integrated with the arm.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from neuroarm._jit import kernel
+from neuroarm.approximators.cmac import CMAC, SOURCE_ERROR, SOURCE_REF, features_into
+from neuroarm.config import Vector
+from neuroarm.controllers.base import Controller, register_controller
+from neuroarm.controllers.hjb_design import HJBDesign, hjb_design
+from neuroarm.errors import ConfigError
+from neuroarm.plants import kernels as pk
+from neuroarm.plants.two_link import TwoLinkArm
+
+Weight = float | Vector | list[Vector]
+"""A weighting block: scalar (times I), diagonal entries, or a matrix given by rows."""
+
+# ---------------------------------------------------------------------------------- OCTC
+# cp: model arm (16) | Lam (4, row-major) | Rinv (4) | flags: drop_gravity, friction, disturbance
+#     | disturbance model: amplitude, omega, phase for joint 1 then joint 2
+_O_LAM = pk.N_PARAMS
+_O_RINV = _O_LAM + 4
+_O_FLAGS = _O_RINV + 4
+_O_DIST = _O_FLAGS + 3
+_O_SIZE = _O_DIST + 6
+
+
+@kernel
+def octc_step(cp, t, x, ref, tau, dx):
+    """OCTC torque (34), ``tau = h_hat(x) + R^-1 r``, with ``h`` of (12) on the model in ``cp``."""
+    q1, q2, qd1, qd2 = x[0], x[1], x[2], x[3]
+    e1 = ref[0] - q1
+    e2 = ref[1] - q2
+    de1 = ref[2] - qd1
+    de2 = ref[3] - qd2
+    l11, l12, l21, l22 = cp[_O_LAM], cp[_O_LAM + 1], cp[_O_LAM + 2], cp[_O_LAM + 3]
+    r1 = de1 + l11 * e1 + l12 * e2
+    r2 = de2 + l21 * e1 + l22 * e2
+    a1 = ref[4] + l11 * de1 + l12 * de2  # qdd_d + Lam de
+    a2 = ref[5] + l21 * de1 + l22 * de2
+    v1 = ref[2] + l11 * e1 + l12 * e2  # qd_d + Lam e
+    v2 = ref[3] + l21 * e1 + l22 * e2
+    m11, m12, m22 = pk.mass_matrix(cp, q2)
+    c11, c12, c21, c22 = pk.coriolis_matrix(cp, q2, qd1, qd2)
+    g1, g2 = pk.gravity(cp, q1, q2)
+    h1 = m11 * a1 + m12 * a2 + c11 * v1 + c12 * v2 + g1
+    h2 = m12 * a1 + m22 * a2 + c21 * v1 + c22 * v2 + g2
+    if cp[_O_FLAGS] != 0.0:
+        # drop the link-1 gravity term, (m1 + m2) g a1 cos q1 for the point-mass arm
+        h1 -= (cp[pk.M1] * cp[pk.LC1] + cp[pk.M2] * cp[pk.L1]) * cp[pk.G] * math.cos(q1)
+    if cp[_O_FLAGS + 1] != 0.0:
+        f1, f2 = pk.friction(cp, qd1, qd2)
+        h1 += f1
+        h2 += f2
+    if cp[_O_FLAGS + 2] != 0.0:
+        h1 += cp[_O_DIST] * math.sin(cp[_O_DIST + 1] * t + cp[_O_DIST + 2])
+        h2 += cp[_O_DIST + 3] * math.sin(cp[_O_DIST + 4] * t + cp[_O_DIST + 5])
+    tau[0] = h1 + cp[_O_RINV] * r1 + cp[_O_RINV + 1] * r2
+    tau[1] = h2 + cp[_O_RINV + 2] * r1 + cp[_O_RINV + 3] * r2
+
+
+class _HJBWeights(Controller):
+    """Weights of the cost (21)-(22); the defaults are design D1 of the specification
+    (``K = 3 I``, ``Lam = 5 I``, ``R^-1 = 30 I``; the paper's (59)-(60) are illegible)."""
+
+    Q11: Weight = 30.0
+    Q12: Weight = -3.0
+    Q22: Weight = 30.0
+
+    def design(self, arm=None) -> HJBDesign:
+        """Theorem 1 gains for these weights (raises DesignError when they are not allowed)."""
+        n = 2 if arm is None else arm.n_dof
+        return hjb_design(self.Q11, self.Q12, self.Q22, n=n)
+
+    def _errors(self, result):
+        e = result.error
+        de = result.error_rate
+        d = self.design(result.plant)
+        r = de + e @ d.Lam.T
+        return e, r, d
+
+    def _z_weights(self, result):
+        """``V = 1/2 e^T K e + 1/2 r^T M(q) r`` (27) on the nominal plant, and ``L(z, u*)``."""
+        e, r, d = self._errors(result)
+        M = np.array([result.plant.mass_matrix(q) for q in result.q])
+        V = 0.5 * np.einsum("ti,ij,tj->t", e, d.K, e) + 0.5 * np.einsum("ti,tij,tj->t", r, M, r)
+        z = np.hstack([e, r])
+        cost_rate = 0.5 * np.einsum("ti,ij,tj->t", z, d.Q, z) + 0.5 * np.einsum("ti,ij,tj->t", r, d.Rinv, r)
+        return V, cost_rate, d
+
+
+@register_controller
+class OCTC(_HJBWeights):
+    """Optimal computed-torque controller, eq. (34): ``tau = h_hat(x) + R^-1 r``.
+
+    Parameters
+    ----------
+    Q11, Q12, Q22 : weight blocks (Theorem 1); ``Lam`` and ``R^-1 = Q22`` follow from them.
+    model : TwoLinkArm, optional
+        The controller's arm; default the plant itself.
+    drop_gravity_term : bool
+        Leave the link-1 gravity term ``(m1 + m2) g a1 cos q1`` out of ``h`` (Fig. 4a).
+    model_friction : bool
+        Include the model's viscous and Coulomb friction in ``h``.
+    model_disturbance : bool
+        Include a known disturbance ``tau_d,i = a_i sin(omega_i t + phase_i)`` in ``h``; the
+        default values are eq. (57), ``tau_d = [8 sin 2t, 8 cos 2t]`` N m.
+    disturbance_amplitude, disturbance_omega, disturbance_phase : (2,) floats
+        N m, rad/s, rad.
+
+    Notes
+    -----
+    ``diagnostics(result)`` gives ``lyapunov_V`` (27) on the nominal plant, ``cost_rate``
+    ``L(z, u*)`` of (37) (``dV/dt = -cost_rate`` under an exact model), and the Theorem 2 bound
+    ``lyapunov_V_bound = V(0) exp(-lambda_min(Q) t / p_max)``.
+    """
+
+    type: Literal["kim_lewis_octc"] = "kim_lewis_octc"
+    kernel = octc_step
+    model: TwoLinkArm | None = None
+    drop_gravity_term: bool = False
+    model_friction: bool = False
+    model_disturbance: bool = False
+    disturbance_amplitude: Vector = (8.0, 8.0)
+    disturbance_omega: Vector = (2.0, 2.0)
+    disturbance_phase: Vector = (0.0, math.pi / 2)
+
+    def parameters(self, arm) -> np.ndarray:
+        if arm.n_dof != 2:
+            raise ConfigError(f"kim_lewis_octc is written for the two-link arm; got {arm.n_dof} joints")
+        d = self.design(arm)
+        model = arm if self.model is None else self.model
+        dist = []
+        for name in ("disturbance_amplitude", "disturbance_omega", "disturbance_phase"):
+            if len(getattr(self, name)) != 2:
+                raise ConfigError(f"controller.{name} needs one value per joint (2); got {list(getattr(self, name))}")
+        for j in range(2):
+            dist += [self.disturbance_amplitude[j], self.disturbance_omega[j], self.disturbance_phase[j]]
+        cp = np.concatenate([model.parameters(), d.Lam.ravel(), d.Rinv.ravel(),
+                             [float(self.drop_gravity_term), float(self.model_friction),
+                              float(self.model_disturbance)], dist])
+        assert cp.size == _O_SIZE
+        return cp
+
+    def diagnostics(self, result) -> dict[str, np.ndarray]:
+        V, cost_rate, d = self._z_weights(result)
+        M0 = result.plant.mass_matrix
+        # global bounds of P = blkdiag(K, M) over q2 (M depends on q2 only)
+        eigM = np.array([np.linalg.eigvalsh(M0((0.0, a))) for a in np.linspace(-np.pi, np.pi, 721)])
+        p_max = max(float(d.eig_K[-1]), float(eigM[:, -1].max()))
+        bound = V[0] * np.exp(-d.lambda_min_Q * (result.t - result.t[0]) / p_max)
+        return {"lyapunov_V": V, "cost_rate": cost_rate, "lyapunov_V_bound": bound}
+
+
+# ---------------------------------------------------------------------------------- CMAC
+# cp: Lam (4) | Rinv (4) | gamma kappa kz delta | shape normalize n_cells | partition table
+_C_LAM, _C_RINV, _C_GAMMA, _C_KAPPA, _C_KZ, _C_DELTA, _C_SHAPE, _C_NORM, _C_NCELLS = 0, 4, 8, 9, 10, 11, 12, 13, 14
+_C_TABLE = 15
+_W0 = 4  # first weight in the full state x = [q, qd, W]
+
+
+@kernel
+def cmac_step(cp, t, x, ref, tau, dx):
+    """CMAC controller (40), (44) with the weight law (45), W (N_A, 2) row-major in ``x[4:]``.
+
+    The features are formed in place in the odd slots ``dx[4 + 2 k + 1]`` (which then receive
+    dW[k, 1]), so nothing is allocated.
+    """
+    e1 = ref[0] - x[0]
+    e2 = ref[1] - x[1]
+    de1 = ref[2] - x[2]
+    de2 = ref[3] - x[3]
+    r1 = de1 + cp[_C_LAM] * e1 + cp[_C_LAM + 1] * e2
+    r2 = de2 + cp[_C_LAM + 2] * e1 + cp[_C_LAM + 3] * e2
+    nr = math.sqrt(r1 * r1 + r2 * r2)
+    nz = math.sqrt(e1 * e1 + e2 * e2 + nr * nr)
+    s = features_into(cp, _C_TABLE, int(cp[_C_SHAPE]), x, ref, dx, _W0 + 1, 2)
+    scale = 1.0
+    if cp[_C_NORM] != 0.0:
+        scale = 1.0 / s if s > 0.0 else 0.0
+    gamma = cp[_C_GAMMA]
+    decay = gamma * cp[_C_KAPPA] * nz
+    g1 = gamma * r1
+    g2 = gamma * r2
+    y1 = 0.0
+    y2 = 0.0
+    n_cells = int(cp[_C_NCELLS])
+    for k in range(n_cells):
+        i = _W0 + 2 * k
+        phi = dx[i + 1] * scale
+        w1 = x[i]
+        w2 = x[i + 1]
+        y1 += w1 * phi
+        y2 += w2 * phi
+        dx[i] = g1 * phi - decay * w1  # (45): Gamma (phi r^T - kappa ||z|| W)
+        dx[i + 1] = g2 * phi - decay * w2
+    kz = cp[_C_KZ]
+    v1 = 0.0
+    v2 = 0.0
+    if kz != 0.0:
+        den = nr + cp[_C_DELTA]
+        if den > 0.0:
+            v1 = kz * r1 / den  # -v of (44), boundary layer delta
+            v2 = kz * r2 / den
+    tau[0] = y1 + cp[_C_RINV] * r1 + cp[_C_RINV + 1] * r2 + v1
+    tau[1] = y2 + cp[_C_RINV + 2] * r1 + cp[_C_RINV + 3] * r2 + v2
+
+
+_SOURCES = {
+    "q": 0, "qd": 2, "e": SOURCE_ERROR + 0, "de": SOURCE_ERROR + 2,
+    "q_d": SOURCE_REF + 0, "qd_d": SOURCE_REF + 2, "qdd_d": SOURCE_REF + 4,
+}
+
+
+@register_controller
+class CMACController(_HJBWeights):
+    """CMAC neural-network controller, eqs. (40), (44), (45).
+
+    ``tau = W^T phi(x) + R^-1 r + k_z r / (||r|| + delta)``,
+    ``dW/dt = gamma (phi(x) r^T - kappa ||z|| W)`` (``Gamma = gamma I``).
+
+    Parameters
+    ----------
+    Q11, Q12, Q22 : weight blocks (Theorem 1), default design D1.
+    cmac : CMAC
+        Receptive fields; default four Gaussian inputs of three fields (81 cells).
+    inputs : list of {"q", "qd", "e", "de", "q_d", "qd_d", "qdd_d"}
+        Signals fed to the CMAC, two entries each (one per joint), in order; default
+        ``["q", "qd"]``, the paper's ``x = [q1, q2, qd1, qd2]``.
+    gamma : float
+        Learning rate ``Gamma = gamma I`` (8000 in the paper); 0 freezes the weights.
+    kappa : float
+        Weight-decay gain of (45) (1e-4 in the paper).
+    kz : float
+        Robust gain of (44), N m; 0 disables the term.
+    delta : float
+        Boundary layer of ``r / (||r|| + delta)``, rad/s; 0 gives the discontinuous ``r / ||r||``.
+
+    Notes
+    -----
+    The weights ``W`` (N_A, 2) are controller state: ``xc = vec(W)`` row-major, ``W[k, j] = xc[2 k + j]``.
+    ``diagnostics(result)`` gives ``norm_W`` (Frobenius) and ``lyapunov_L`` (46) with the
+    ideal weights taken as ``W := 0``: ``1/2 z^T P z + ||W_hat||_F^2 / (2 gamma)``.
+    """
+
+    type: Literal["kim_lewis_cmac"] = "kim_lewis_cmac"
+    kernel = cmac_step
+    cmac: CMAC = Field(default_factory=CMAC)
+    inputs: list[Literal["q", "qd", "e", "de", "q_d", "qd_d", "qdd_d"]] = ["q", "qd"]
+    gamma: float = Field(default=8000.0, ge=0)
+    kappa: float = Field(default=1e-4, ge=0)
+    kz: float = Field(default=8.0, ge=0)
+    delta: float = Field(default=0.01, ge=0)
+
+    def _sources(self) -> list[int]:
+        src = []
+        for name in self.inputs:
+            src += [_SOURCES[name], _SOURCES[name] + 1]
+        if len(src) != self.cmac.n_inputs:
+            raise ConfigError(f"controller.inputs {self.inputs} give {len(src)} CMAC inputs but controller.cmac "
+                              f"has {self.cmac.n_inputs} (one partition per input)")
+        return src
+
+    def n_states(self, arm) -> int:
+        return self.cmac.n_cells * arm.n_dof
+
+    def parameters(self, arm) -> np.ndarray:
+        if arm.n_dof != 2:
+            raise ConfigError(f"kim_lewis_cmac is written for the two-link arm; got {arm.n_dof} joints")
+        d = self.design(arm)
+        head = np.concatenate([d.Lam.ravel(), d.Rinv.ravel(),
+                               [self.gamma, self.kappa, self.kz, self.delta, self.cmac.shape_code,
+                                float(self.cmac.normalize), self.cmac.n_cells]])
+        assert head.size == _C_TABLE
+        return np.concatenate([head, self.cmac.table(self._sources())])
+
+    def state_blocks(self, arm) -> dict[str, tuple[slice, tuple[int, ...]]]:
+        n = self.n_states(arm)
+        return {"W": (slice(0, n), (self.cmac.n_cells, arm.n_dof))}
+
+    def weights(self, result) -> np.ndarray:
+        """``W_hat(t)``, shape (N, N_A, 2)."""
+        return result.xc.reshape(len(result.t), self.cmac.n_cells, result.plant.n_dof)
+
+    def diagnostics(self, result) -> dict[str, np.ndarray]:
+        out = super().diagnostics(result)
+        V, cost_rate, d = self._z_weights(result)
+        wsq = np.sum(result.xc ** 2, axis=1)
+        L = V + (0.5 * wsq / self.gamma if self.gamma > 0 else 0.0)
+        out.update({"lyapunov_L": L, "lyapunov_V": V, "cost_rate": cost_rate})
+        return out
