@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import Field
 
 from neuroarm._jit import kernel
-from neuroarm.approximators.cmac import CMAC, SOURCE_ERROR, SOURCE_REF, features_into
+from neuroarm.approximators.cmac import CMAC, SOURCE_ERROR, SOURCE_REF, features_into, field_value, input_value
 from neuroarm.config import Vector
 from neuroarm.controllers.base import Controller, register_controller
 from neuroarm.controllers.hjb_design import HJBDesign, hjb_design
@@ -171,8 +171,47 @@ class OCTC(_HJBWeights):
 # ---------------------------------------------------------------------------------- CMAC
 # cp: Lam (4) | Rinv (4) | gamma kappa kz delta | shape normalize n_cells | partition table
 _C_LAM, _C_RINV, _C_GAMMA, _C_KAPPA, _C_KZ, _C_DELTA, _C_SHAPE, _C_NORM, _C_NCELLS = 0, 4, 8, 9, 10, 11, 12, 13, 14
-_C_TABLE = 15
+_C_FAST = 15  # 1: four inputs of three fields, not normalised (the paper's CMAC): scalar fast path
+_C_TABLE = 16
 _W0 = 4  # first weight in the full state x = [q, qd, W]
+
+
+@kernel
+def _factors3(cp, p, shape, x, ref):
+    """The three field values of the input whose table block starts at ``cp[p]``."""
+    xi = input_value(cp[p], x, ref)
+    return (field_value(shape, xi, cp[p + 2], cp[p + 5]), field_value(shape, xi, cp[p + 3], cp[p + 6]),
+            field_value(shape, xi, cp[p + 4], cp[p + 7]))
+
+
+@kernel
+def _cmac_4x3(cp, shape, x, ref, dx, g1, g2, decay):
+    """Unnormalised four-input, three-field CMAC: the 12 factors as scalars, the 81 products
+    by nested loops in Kronecker order, the output ``W^T phi`` and the weight law (45)."""
+    b = _C_TABLE + 1
+    A = _factors3(cp, b, shape, x, ref)
+    B = _factors3(cp, b + 8, shape, x, ref)
+    C = _factors3(cp, b + 16, shape, x, ref)
+    D = _factors3(cp, b + 24, shape, x, ref)
+    y1 = 0.0
+    y2 = 0.0
+    i = _W0
+    for ia in range(3):
+        pa = A[ia]
+        for ib in range(3):
+            pab = pa * B[ib]
+            for ic in range(3):
+                pabc = pab * C[ic]
+                for id_ in range(3):
+                    phi = pabc * D[id_]
+                    w1 = x[i]
+                    w2 = x[i + 1]
+                    y1 += w1 * phi
+                    y2 += w2 * phi
+                    dx[i] = g1 * phi - decay * w1
+                    dx[i + 1] = g2 * phi - decay * w2
+                    i += 2
+    return y1, y2
 
 
 @kernel
@@ -190,26 +229,30 @@ def cmac_step(cp, t, x, ref, tau, dx):
     r2 = de2 + cp[_C_LAM + 2] * e1 + cp[_C_LAM + 3] * e2
     nr = math.sqrt(r1 * r1 + r2 * r2)
     nz = math.sqrt(e1 * e1 + e2 * e2 + nr * nr)
-    s = features_into(cp, _C_TABLE, int(cp[_C_SHAPE]), x, ref, dx, _W0 + 1, 2)
-    scale = 1.0
-    if cp[_C_NORM] != 0.0:
-        scale = 1.0 / s if s > 0.0 else 0.0
     gamma = cp[_C_GAMMA]
     decay = gamma * cp[_C_KAPPA] * nz
     g1 = gamma * r1
     g2 = gamma * r2
-    y1 = 0.0
-    y2 = 0.0
-    n_cells = int(cp[_C_NCELLS])
-    for k in range(n_cells):
-        i = _W0 + 2 * k
-        phi = dx[i + 1] * scale
-        w1 = x[i]
-        w2 = x[i + 1]
-        y1 += w1 * phi
-        y2 += w2 * phi
-        dx[i] = g1 * phi - decay * w1  # (45): Gamma (phi r^T - kappa ||z|| W)
-        dx[i + 1] = g2 * phi - decay * w2
+    shape = int(cp[_C_SHAPE])
+    if cp[_C_FAST] != 0.0:
+        y1, y2 = _cmac_4x3(cp, shape, x, ref, dx, g1, g2, decay)
+    else:
+        s = features_into(cp, _C_TABLE, shape, x, ref, dx, _W0 + 1, 2)
+        scale = 1.0
+        if cp[_C_NORM] != 0.0:
+            scale = 1.0 / s if s > 0.0 else 0.0
+        y1 = 0.0
+        y2 = 0.0
+        n_cells = int(cp[_C_NCELLS])
+        for k in range(n_cells):
+            i = _W0 + 2 * k
+            phi = dx[i + 1] * scale
+            w1 = x[i]
+            w2 = x[i + 1]
+            y1 += w1 * phi
+            y2 += w2 * phi
+            dx[i] = g1 * phi - decay * w1  # (45): Gamma (phi r^T - kappa ||z|| W)
+            dx[i + 1] = g2 * phi - decay * w2
     kz = cp[_C_KZ]
     v1 = 0.0
     v2 = 0.0
@@ -280,13 +323,16 @@ class CMACController(_HJBWeights):
     def n_states(self, arm) -> int:
         return self.cmac.n_cells * arm.n_dof
 
+    def _fast_path(self) -> bool:
+        return self.cmac.partitions == (3, 3, 3, 3) and not self.cmac.normalize
+
     def parameters(self, arm) -> np.ndarray:
         if arm.n_dof != 2:
             raise ConfigError(f"kim_lewis_cmac is written for the two-link arm; got {arm.n_dof} joints")
         d = self.design(arm)
         head = np.concatenate([d.Lam.ravel(), d.Rinv.ravel(),
                                [self.gamma, self.kappa, self.kz, self.delta, self.cmac.shape_code,
-                                float(self.cmac.normalize), self.cmac.n_cells]])
+                                float(self.cmac.normalize), self.cmac.n_cells, float(self._fast_path())]])
         assert head.size == _C_TABLE
         return np.concatenate([head, self.cmac.table(self._sources())])
 
