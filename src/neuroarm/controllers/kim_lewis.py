@@ -75,6 +75,22 @@ def octc_step(cp, t, x, ref, tau, dx):
     tau[1] = h2 + cp[_O_RINV + 2] * r1 + cp[_O_RINV + 3] * r2
 
 
+def mass_matrices(arm, q2) -> np.ndarray:
+    """``M(q)`` of a two-link arm for many ``q2`` at once, shape (N, 2, 2), kg m^2."""
+    p = arm.parameters()
+    q2 = np.asarray(q2, dtype=float)
+    out = np.empty((q2.size, 2, 2))
+    # same expressions as neuroarm.plants.kernels.mass_matrix
+    m2, l1, lc2 = p[pk.M2], p[pk.L1], p[pk.LC2]
+    c2 = np.cos(q2)
+    b = m2 * (lc2 * lc2 + l1 * lc2 * c2) + p[pk.I2]
+    out[:, 0, 0] = (p[pk.M1] * p[pk.LC1] * p[pk.LC1] + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2)
+                    + p[pk.I1] + p[pk.I2] + p[pk.JR1])
+    out[:, 0, 1] = out[:, 1, 0] = b
+    out[:, 1, 1] = m2 * lc2 * lc2 + p[pk.I2] + p[pk.JR2]
+    return out
+
+
 class _HJBWeights(Controller):
     """Weights of the cost (21)-(22); the defaults are design D1 of the specification
     (``K = 3 I``, ``Lam = 5 I``, ``R^-1 = 30 I``; the paper's (59)-(60) are illegible)."""
@@ -98,7 +114,7 @@ class _HJBWeights(Controller):
     def _z_weights(self, result):
         """``V = 1/2 e^T K e + 1/2 r^T M(q) r`` (27) on the nominal plant, and ``L(z, u*)``."""
         e, r, d = self._errors(result)
-        M = np.array([result.plant.mass_matrix(q) for q in result.q])
+        M = mass_matrices(result.plant, result.q[:, 1])
         V = 0.5 * np.einsum("ti,ij,tj->t", e, d.K, e) + 0.5 * np.einsum("ti,tij,tj->t", r, M, r)
         z = np.hstack([e, r])
         cost_rate = 0.5 * np.einsum("ti,ij,tj->t", z, d.Q, z) + 0.5 * np.einsum("ti,ij,tj->t", r, d.Rinv, r)
@@ -160,9 +176,8 @@ class OCTC(_HJBWeights):
 
     def diagnostics(self, result) -> dict[str, np.ndarray]:
         V, cost_rate, d = self._z_weights(result)
-        M0 = result.plant.mass_matrix
-        # global bounds of P = blkdiag(K, M) over q2 (M depends on q2 only)
-        eigM = np.array([np.linalg.eigvalsh(M0((0.0, a))) for a in np.linspace(-np.pi, np.pi, 721)])
+        # global bound of P = blkdiag(K, M) over q2 (M depends on q2 only)
+        eigM = np.linalg.eigvalsh(mass_matrices(result.plant, np.linspace(-np.pi, np.pi, 721)))
         p_max = max(float(d.eig_K[-1]), float(eigM[:, -1].max()))
         bound = V[0] * np.exp(-d.lambda_min_Q * (result.t - result.t[0]) / p_max)
         return {"lyapunov_V": V, "cost_rate": cost_rate, "lyapunov_V_bound": bound}
