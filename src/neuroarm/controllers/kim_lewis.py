@@ -192,31 +192,29 @@ _W0 = 4  # first weight in the full state x = [q, qd, W]
 
 
 @kernel
-def _factors3(cp, p, shape, x, ref):
-    """The three field values of the input whose table block starts at ``cp[p]``."""
-    xi = input_value(cp[p], x, ref)
-    return (field_value(shape, xi, cp[p + 2], cp[p + 5]), field_value(shape, xi, cp[p + 3], cp[p + 6]),
-            field_value(shape, xi, cp[p + 4], cp[p + 7]))
-
-
-@kernel
 def _cmac_4x3(cp, shape, x, ref, dx, g1, g2, decay):
-    """Unnormalised four-input, three-field CMAC: the 12 factors as scalars, the 81 products
-    by nested loops in Kronecker order, the output ``W^T phi`` and the weight law (45)."""
-    b = _C_TABLE + 1
-    A = _factors3(cp, b, shape, x, ref)
-    B = _factors3(cp, b + 8, shape, x, ref)
-    C = _factors3(cp, b + 16, shape, x, ref)
-    D = _factors3(cp, b + 24, shape, x, ref)
+    """Unnormalised four-input, three-field CMAC (the paper's): the 12 factors evaluated once,
+    the 81 products by nested loops in Kronecker order, ``W^T phi`` and the weight law (45).
+
+    The factors are parked in the last 12 slots of ``dx`` (cells 75-80), which the loop writes
+    only after its last read of them (input 4's factors are held in scalars).
+    """
+    base = _W0 + 2 * 81 - 12
+    for i in range(4):
+        p = _C_TABLE + 1 + 8 * i
+        xi = input_value(cp[p], x, ref)
+        for b in range(3):
+            dx[base + 3 * i + b] = field_value(shape, xi, cp[p + 2 + b], cp[p + 5 + b])
+    D = (dx[base + 9], dx[base + 10], dx[base + 11])
     y1 = 0.0
     y2 = 0.0
     i = _W0
     for ia in range(3):
-        pa = A[ia]
+        pa = dx[base + ia]
         for ib in range(3):
-            pab = pa * B[ib]
+            pab = pa * dx[base + 3 + ib]
             for ic in range(3):
-                pabc = pab * C[ic]
+                pabc = pab * dx[base + 6 + ic]
                 for id_ in range(3):
                     phi = pabc * D[id_]
                     w1 = x[i]
