@@ -84,6 +84,16 @@ RECONSTRUCTED = [
 ]
 
 
+DIFFERENCES = [
+    "Check 12 (Theorem 2 bound V(t) <= V(0) exp(-lambda_min(Q) t / p_max)) holds for the OCTC with the exact "
+    "model on every run while V is above 1e-15 V(0). On the fast circle at dt = 1 ms, V stops falling near "
+    "8e-19 (V/V(0) ~ 1e-18, errors ~ 1e-9 rad) after about 18 s: the RK4 truncation error of the fast "
+    "reference, not the controller; with dt = 0.5 ms the bound holds to the end. The specification states the "
+    "bound without this floor; the test applies it above 1e-15 V(0).",
+    "Every other number in the table agrees with the specification's section 8.4 to the digits it gives.",
+]
+
+
 def _ids() -> list[str]:
     return [i for i in scenario_ids() if i.startswith(PAPER + "/")]
 
@@ -158,6 +168,8 @@ def reproduce(out_dir: Path, *, progress=None) -> Path:
         "## Panels", "", "Joint 1 solid, joint 2 dotted, as in the paper.", "", panels, "",
         "## What was read, reconstructed or chosen", "",
         *[f"- {item}" for item in RECONSTRUCTED], "",
+        "## Where we differ from the specification", "",
+        *[f"- {item}" for item in DIFFERENCES], "",
     ]
     report = out_dir / "report.md"
     report.write_text("\n".join(text))
