@@ -93,8 +93,11 @@ def reproduce_all_cmd(out: Path = typer.Option(Path("results"), "--out", help="o
 
 def _paper_command(paper: str):
     def command(out: Path = typer.Option(Path("results") / paper, "--out", help="output folder")) -> None:
-        from neuroarm.reproduce import REPRODUCTIONS
+        from neuroarm.reproduce import load_all
 
+        REPRODUCTIONS = load_all()
+        if paper not in REPRODUCTIONS:
+            raise NeuroarmError(f"the {paper} reproduction is not installed")
         with _progress() as p:
             report = REPRODUCTIONS[paper](out, progress=_Bar(p))
         typer.echo(f"report: {report}")
@@ -104,9 +107,10 @@ def _paper_command(paper: str):
 
 
 def _register_reproductions() -> None:
-    from neuroarm.reproduce import REPRODUCTIONS
+    # the study names only: importing the reproductions (and matplotlib) waits for their use
+    from neuroarm.reproduce.registry import STUDIES
 
-    for paper in REPRODUCTIONS:
+    for paper in STUDIES:
         reproduce_app.command(paper)(_paper_command(paper))
 
 

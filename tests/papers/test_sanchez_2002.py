@@ -306,16 +306,16 @@ def test_scenario_files_meet_their_bands(sid):
 
 
 def test_reproduction_is_registered():
-    from neuroarm.reproduce import REPRODUCTIONS
+    from neuroarm.reproduce import load_all
 
-    assert "sanchez-2002" in REPRODUCTIONS
+    assert "sanchez-2002" in load_all()
 
 
 @pytest.mark.slow
 def test_reproduction_writes_figures_and_report(tmp_path):
-    from neuroarm.reproduce import REPRODUCTIONS
+    from neuroarm.reproduce import load_all
 
-    report = REPRODUCTIONS["sanchez-2002"](tmp_path)
+    report = load_all()["sanchez-2002"](tmp_path)
     text = report.read_text()
     assert "## What the paper's set-up does" in text
     for name in ("s1", "s2", "s0-as-printed", "s1-frozen-weights", "s1-sampled-0.5ms", "s1-sampled-1ms"):

@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from neuroarm.errors import DesignError
 
@@ -134,6 +133,8 @@ def hjb_design(Q11, Q12, Q22, n: int | None = None) -> HJBDesign:
                           f"smallest eigenvalue of K {eig_K[0]:.6g}")
     # (32): scipy solves A X + X A^H = B; with A = K symmetric this is K Lam + Lam K = Q11, whose
     # unique solution is symmetric, so Lam^T K + K Lam = Q11.
+    import scipy.linalg  # imported here: the command line starts without scipy
+
     Lam = scipy.linalg.solve_continuous_lyapunov(K, Q11)
     Lam = 0.5 * (Lam + Lam.T)
     residual = float(np.max(np.abs(Lam.T @ K + K @ Lam - Q11)))

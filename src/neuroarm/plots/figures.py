@@ -11,6 +11,29 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 _JOINT_STYLE = ("-", ":", "--", "-.")
+MAX_POINTS = 4000
+
+
+def envelope(t, y, max_points: int = MAX_POINTS):
+    """Thin a long signal for plotting, keeping each bucket's minimum and maximum in time order,
+    so that spikes (a payload change, a start-up transient) stay visible.  (N,) -> (<= max_points,)."""
+    t = np.asarray(t)
+    y = np.asarray(y)
+    n = t.size
+    if n <= max_points:
+        return t, y
+    k = int(np.ceil(2 * n / max_points))
+    m = n // k
+    tb = t[: m * k].reshape(m, k)
+    yb = y[: m * k].reshape(m, k)
+    lo = yb.argmin(axis=1)
+    hi = yb.argmax(axis=1)
+    first = np.minimum(lo, hi)
+    second = np.maximum(lo, hi)
+    rows = np.arange(m)
+    ti = np.stack([tb[rows, first], tb[rows, second]], axis=1).ravel()
+    yi = np.stack([yb[rows, first], yb[rows, second]], axis=1).ravel()
+    return np.concatenate([ti, t[m * k:]]), np.concatenate([yi, y[m * k:]])
 
 
 def save(fig, path) -> Path:
@@ -27,7 +50,8 @@ def tracking_error_figure(result, *, title: str = "", ax=None):
     if ax is None:
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
     for i in range(result.n_dof):
-        ax.plot(result.t, result.error[:, i], _JOINT_STYLE[i % 4], color="k", lw=1.0, label=f"joint {i + 1}")
+        ax.plot(*envelope(result.t, result.error[:, i]), _JOINT_STYLE[i % 4], color="k", lw=1.0,
+                label=f"joint {i + 1}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tracking error (rad)")
     ax.axhline(0.0, color="0.8", lw=0.5)
@@ -44,13 +68,13 @@ def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | Non
     fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
     limit = result.plant.torque_limit() if result.plant is not None else np.full(n, np.inf)
     for i, ax in enumerate(axes[:, 0]):
-        ax.plot(result.t, result.tau_cmd[:, i], color="C0", lw=1.0, label="commanded")
+        ax.plot(*envelope(result.t, result.tau_cmd[:, i]), color="C0", lw=1.0, label="commanded")
         if np.isfinite(limit[i]):
-            ax.plot(result.t, result.tau[:, i], color="C1", lw=0.8, label="applied")
+            ax.plot(*envelope(result.t, result.tau[:, i]), color="C1", lw=0.8, label="applied")
             for s in (1, -1):
                 ax.axhline(s * limit[i], color="r", lw=0.8, ls="--")
         if reference_torque is not None:
-            ax.plot(result.t, reference_torque[:, i], "k--", lw=0.8, label="inverse dynamics")
+            ax.plot(*envelope(result.t, reference_torque[:, i]), "k--", lw=0.8, label="inverse dynamics")
         ax.set_ylabel(f"tau{i + 1} (N m)")
         if ylim is not None:
             ax.set_ylim(*ylim)
@@ -66,8 +90,8 @@ def joint_tracking_figure(result, *, title: str = ""):
     n = result.n_dof
     fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
     for i, ax in enumerate(axes[:, 0]):
-        ax.plot(result.t, result.q_ref[:, i], "k--", lw=1.0, label="desired")
-        ax.plot(result.t, result.q[:, i], color="C0", lw=1.0, label="actual")
+        ax.plot(*envelope(result.t, result.q_ref[:, i]), "k--", lw=1.0, label="desired")
+        ax.plot(*envelope(result.t, result.q[:, i]), color="C0", lw=1.0, label="actual")
         ax.set_ylabel(f"q{i + 1} (rad)")
     axes[0, 0].legend(frameon=False, fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")

@@ -1,37 +1,36 @@
 """One-command reproductions of the papers' simulation studies.
 
-Importing this package registers every reproduction that exists.
+:func:`load_all` imports (and so registers) every reproduction that exists; importing the
+package alone stays light, so that the command line starts quickly.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from neuroarm.reproduce import baseline  # noqa: F401
 from neuroarm.reproduce.common import markdown_table, silent
-from neuroarm.reproduce.registry import REPRODUCTIONS, register_reproduction
-
-PAPERS = ("kim-lewis-2000", "sanchez-2002", "painter-2dof")
+from neuroarm.reproduce.registry import PAPERS, REPRODUCTIONS, STUDIES, register_reproduction
 
 
-def _register_papers() -> None:
+def load_all() -> dict:
+    """Import every reproduction that exists (each registers itself); returns the registry."""
     import importlib
 
-    for paper in PAPERS:
+    for study in STUDIES:
+        name = f"neuroarm.reproduce.{study.replace('-', '_')}"
         try:
-            importlib.import_module(f"neuroarm.reproduce.{paper.replace('-', '_')}")
+            importlib.import_module(name)
         except ModuleNotFoundError as err:
-            if err.name != f"neuroarm.reproduce.{paper.replace('-', '_')}":
+            if err.name != name:
                 raise
-
-
-_register_papers()
+    return REPRODUCTIONS
 
 
 def reproduce_all(out_dir: Path, *, progress=None) -> Path:
     """Run every paper reproduction that exists (the baselines when none does) and write
     ``out_dir/report.md`` linking each paper's report."""
     out_dir = Path(out_dir)
+    load_all()
     papers = [p for p in PAPERS if p in REPRODUCTIONS] or ["baseline"]
     if "baseline" not in papers:
         papers.append("baseline")
@@ -49,4 +48,5 @@ def reproduce_all(out_dir: Path, *, progress=None) -> Path:
     return path
 
 
-__all__ = ["REPRODUCTIONS", "register_reproduction", "reproduce_all", "markdown_table", "silent", "PAPERS"]
+__all__ = ["load_all", "REPRODUCTIONS", "register_reproduction", "reproduce_all", "markdown_table", "silent", "PAPERS",
+           "STUDIES"]

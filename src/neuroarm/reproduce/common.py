@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable, Protocol
 
-from neuroarm.scenarios import load_scenario, run_scenario, write_outputs
 
 
 class Progress(Protocol):
@@ -31,6 +30,8 @@ def silent(progress: Progress | None) -> Progress:
 
 def run_into(scenario_id: str, out_dir: Path, *, plots: bool = True, overrides=None):
     """Load, run and write one scenario into ``out_dir/<name>``; returns (scenario, result, metrics)."""
+    from neuroarm.scenarios import load_scenario, run_scenario, write_outputs
+
     scenario = load_scenario(scenario_id, overrides)
     result, metrics = run_scenario(scenario)
     write_outputs(Path(out_dir) / scenario_id.split("/")[-1], scenario, result, metrics, plots=plots)

@@ -7,6 +7,12 @@ from typing import Callable
 
 REPRODUCTIONS: dict[str, Callable[..., Path]] = {}
 
+PAPERS = ("kim-lewis-2000", "sanchez-2002", "painter-2dof")
+"""The paper reproductions, in report order; each lives in ``neuroarm.reproduce.<id with _>``."""
+
+STUDIES = PAPERS + ("baseline",)
+"""Every study ``neuroarm reproduce`` knows, without importing any of them."""
+
 
 def register_reproduction(paper_id: str):
     """Decorator: ``fn(out_dir: Path, *, progress=None) -> Path`` (the report it wrote)."""
