@@ -36,8 +36,8 @@ class Problem:
             raise ConfigError(f"sim.dt must be > 0 s; got {dt}")
         if not (np.isfinite(t_final) and t_final > 0):
             raise ConfigError(f"sim.t_final must be > 0 s; got {t_final}")
-        if method not in METHODS:
-            raise ConfigError(f"sim.method must be one of {', '.join(METHODS)}; got {method!r}")
+        if method not in METHODS and method not in STIFF_METHODS:
+            raise ConfigError(f"sim.method must be one of {', '.join((*METHODS, *STIFF_METHODS))}; got {method!r}")
         if engine_kind not in ("compiled", "python"):
             raise ConfigError(f"engine must be 'compiled' or 'python'; got {engine_kind!r}")
         if int(save_every) != save_every or save_every < 1:
@@ -82,8 +82,8 @@ class Problem:
 
 
 def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
-            method: Literal["rk4", "euler"] = "rk4", control_period: float | None = None, save_every: int = 1,
-            disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
+            method: Literal["rk4", "euler", "lsoda", "radau", "bdf"] = "rk4", control_period: float | None = None,
+            save_every: int = 1, disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
             engine: Literal["compiled", "python"] = "compiled") -> Problem:
     """Validate and pack a simulation without running it (see :func:`simulate` for the arguments)."""
     return Problem(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0, method=method,
@@ -94,6 +94,10 @@ def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None,
 def run(problem: Problem, meta: dict | None = None) -> SimResult:
     """Run a prepared problem and wrap the logs in a :class:`SimResult`."""
     p = problem
+    if p.method in STIFF_METHODS:
+        from neuroarm.sim.stiff import run_stiff
+
+        return run_stiff(p, p.method, meta=meta)
     n, nx = p.n, p.nx
     n_log = p.n_steps // p.save_every + 2
     logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx)), ref=np.empty((n_log, 3 * n)),
@@ -165,13 +169,6 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
     SimResult
         Status ``ok``, or ``diverged`` with the time, the offending state and the samples before.
     """
-    if isinstance(method, str) and method.lower() in STIFF_METHODS:
-        from neuroarm.sim.stiff import run_stiff
-
-        problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
-                          method="rk4", control_period=control_period, save_every=save_every,
-                          disturbance=disturbance, changes=changes, bound=bound, engine=engine)
-        return run_stiff(problem, method, meta=meta)
     problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
                       method=method, control_period=control_period, save_every=save_every,
                       disturbance=disturbance, changes=changes, bound=bound, engine=engine)
@@ -187,6 +184,8 @@ def simulate_batch(problem: Problem, plant_parameters: np.ndarray):
     status : (B,) int status codes (0 ok)
     """
     p = problem
+    if p.method not in METHODS:
+        raise ConfigError(f"simulate_batch runs the fixed-step engine (rk4, euler); got method {p.method!r}")
     pps = np.ascontiguousarray(plant_parameters, dtype=np.float64)
     if pps.ndim != 2 or pps.shape[1] != p.pp.size:
         raise ConfigError(f"plant_parameters must have shape (B, {p.pp.size}); got {pps.shape}")
