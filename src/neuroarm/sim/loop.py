@@ -83,6 +83,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
     n_int = 2 * n if sampled else nx  # sampled: the controller state moves by Euler, once a period
     next_change = 0
     n_log = 0
+    next_sample = 0  # step counters instead of a modulo per step
+    next_log = 0
     status = STATUS_OK
     h = dt
     k = 0
@@ -95,8 +97,12 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
         while next_change < schedule.shape[0] and schedule[next_change, 0] <= t + 1e-9 * dt:
             pp[int(schedule[next_change, 1])] = schedule[next_change, 2]
             next_change += 1
-        sample = continuous or k % control_every == 0 or final
-        log = k % save_every == 0 or final
+        sample = continuous or k == next_sample or final
+        log = k == next_log or final
+        if sample and sampled:
+            next_sample += control_every
+        if log:
+            next_log += save_every
         # stage 1 at (t, x); in sampled mode k1's controller part keeps the rate of the period
         if sample or log:
             reference_eval(rp, t, ref)
@@ -163,18 +169,20 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, n, dt, n_steps, save_ever
             plant_state_derivative(pp, xt, tau_net, k4)
             for i in range(n_int):
                 x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        if sampled and (k + 1) % control_every == 0:
+        if sampled and k + 1 == next_sample:
             period = control_every * dt
             for i in range(2 * n, nx):
                 x[i] += period * k1[i]
         k += 1
+        within = True
         for i in range(nx):
-            v = x[i]
-            if not math.isfinite(v):
-                status = STATUS_NONFINITE
-            elif abs(v) > bound:
-                status = STATUS_BOUND
-        if status != STATUS_OK:
+            if not abs(x[i]) <= bound:  # NaN fails this test too
+                within = False
+        if not within:
+            status = STATUS_BOUND
+            for i in range(nx):
+                if not math.isfinite(x[i]):
+                    status = STATUS_NONFINITE
             break
     for i in range(nx):
         x_stop[i] = x[i]
