@@ -309,3 +309,11 @@ def test_csv_header_and_values(tmp_path):
     assert np.array_equal(col["tau1_cmd_nm"], res.tau_cmd[:, 0])
     assert np.array_equal(col["tau2_nm"], res.tau[:, 1])
     assert np.array_equal(col["e1_rad"], res.q_ref[:, 0] - res.q[:, 0])
+
+
+def test_nonfinite_state_is_reported_with_its_entries():
+    arm = arm_from_preset("lewis-2link")
+    res = simulate(arm, PD(kp=1e300, kd=1e300), JointSinusoid(amplitude=0.5), t_final=1.0, dt=1e-3, q0=[0.3, 0.2])
+    assert res.status == "diverged" and res.t_stop < 1.0
+    assert "became NaN or infinite" in res.message and "state entries [" in res.message
+    assert np.all(np.isfinite(res.q)), "the kept samples are the finite ones"

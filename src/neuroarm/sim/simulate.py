@@ -14,7 +14,6 @@ from neuroarm.sim.result import SimResult
 
 METHODS = {"rk4": 0, "euler": 1}
 STIFF_METHODS = ("lsoda", "radau", "bdf")  # scipy reference integrators, see neuroarm.sim.stiff
-_STATUS_TEXT = {1: "a state became NaN or infinite", 2: "a state exceeded the divergence bound"}
 
 
 def _steps(value: float, dt: float, name: str) -> int:
@@ -114,9 +113,14 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
         state, message = "ok", ""
     else:
         state = "diverged"
-        message = (f"diverged at t = {t_stop:.6g} s: {_STATUS_TEXT[int(status)]} "
-                   f"(|x| max {np.nanmax(np.abs(np.where(np.isfinite(x_stop), x_stop, np.nan)), initial=0):.3g}, "
-                   f"bound {p.bound:g}); the result keeps the {int(n_saved)} samples before it")
+        if int(status) == 1:
+            bad = np.flatnonzero(~np.isfinite(x_stop)).tolist()
+            what = f"state entries {bad} became NaN or infinite"
+        else:
+            worst = int(np.argmax(np.abs(x_stop)))
+            what = f"state entry {worst} reached {x_stop[worst]:.3g}, beyond the bound {p.bound:g} (sim.bound)"
+        message = (f"diverged at t = {t_stop:.6g} s: {what}; "
+                   f"the result keeps the {int(n_saved)} samples before it")
     k = int(n_saved)
     x = logs["x"][:k]
     info = {"engine": p.engine_kind, "method": p.method, "run_wall_time_s": wall, **(meta or {})}
