@@ -39,7 +39,8 @@ def envelope(t, y, max_points: int = MAX_POINTS):
 def save(fig, path) -> Path:
     """Save a figure (PNG by default, by the file suffix) and close it."""
     path = Path(path)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    # a figure with a layout engine needs no second, "tight" drawing pass (about 0.05 s each)
+    fig.savefig(path, dpi=120, bbox_inches=None if fig.get_layout_engine() is not None else "tight")
     plt.close(fig)
     return path
 
@@ -48,7 +49,7 @@ def tracking_error_figure(result, *, title: str = "", ax=None):
     """Tracking error ``e_i(t)`` of every joint on one axis: joint 1 solid, joint 2 dotted."""
     fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 3.6))
+        fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
     for i in range(result.n_dof):
         ax.plot(*envelope(result.t, result.error[:, i]), _JOINT_STYLE[i % 4], color="k", lw=1.0,
                 label=f"joint {i + 1}")
@@ -65,7 +66,7 @@ def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | Non
     """Commanded torque per joint, with the applied torque, the actuator limit lines and,
     optionally, a reference (inverse-dynamics) torque dashed."""
     n = result.n_dof
-    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False, layout="constrained")
     limit = result.plant.torque_limit() if result.plant is not None else np.full(n, np.inf)
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(*envelope(result.t, result.tau_cmd[:, i]), color="C0", lw=1.0, label="commanded")
@@ -88,7 +89,7 @@ def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | Non
 def joint_tracking_figure(result, *, title: str = ""):
     """Desired against actual angle of every joint."""
     n = result.n_dof
-    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False, layout="constrained")
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(*envelope(result.t, result.q_ref[:, i]), "k--", lw=1.0, label="desired")
         ax.plot(*envelope(result.t, result.q[:, i]), color="C0", lw=1.0, label="actual")
