@@ -34,6 +34,15 @@ class FeasibilityError(ConfigError):
     """A planned drawing violates a limit of section 8.5 (reach, joint limit, speed, torque)."""
 
 
+def first_violation(bad: np.ndarray) -> tuple[int, int] | None:
+    """``(joint, sample)`` of the first True entry of ``bad`` (N, n_joints), joint by joint; None if none."""
+    for j in range(bad.shape[1]):
+        idx = np.flatnonzero(bad[:, j])
+        if idx.size:
+            return j, int(idx[0])
+    return None
+
+
 @dataclass(frozen=True)
 class PlanSettings:
     """Limits and choices of the planner (defaults: spec section 8.4 and open question 15).
@@ -589,32 +598,29 @@ def check_plan(plan: Plan, arm) -> dict:
     if arm.q_min is not None or arm.q_max is not None:
         qmin = np.asarray(arm.q_min if arm.q_min is not None else (-np.inf, -np.inf))
         qmax = np.asarray(arm.q_max if arm.q_max is not None else (np.inf, np.inf))
-        for j in range(2):
-            bad = np.flatnonzero((q[:, j] < qmin[j] - 1e-12) | (q[:, j] > qmax[j] + 1e-12))
-            if bad.size:
-                i = int(bad[0])
-                raise FeasibilityError(
-                    f"{plan.describe(t[i])}: q{j + 1} = {math.degrees(q[i, j]):.1f} deg is outside the joint "
-                    f"limits {math.degrees(qmin[j]):.1f}..{math.degrees(qmax[j]):.1f} deg")
+        hit = first_violation((q < qmin - 1e-12) | (q > qmax + 1e-12))
+        if hit:
+            j, i = hit
+            raise FeasibilityError(
+                f"{plan.describe(t[i])}: q{j + 1} = {math.degrees(q[i, j]):.1f} deg is outside the joint "
+                f"limits {math.degrees(qmin[j]):.1f}..{math.degrees(qmax[j]):.1f} deg")
     vlim = st.qdot_fraction * st.qdot_max
-    for j in range(2):
-        bad = np.flatnonzero(np.abs(qd[:, j]) > vlim)
-        if bad.size:
-            i = int(bad[0])
-            raise FeasibilityError(
-                f"{plan.describe(t[i])}: |qd_{j + 1}| = {abs(qd[i, j]):.2f} rad/s exceeds "
-                f"{st.qdot_fraction:g} qdot_max = {vlim:.2f} rad/s (peak {np.abs(qd[:, j]).max():.2f} rad/s); "
-                f"lower the drawing or travel speed")
+    hit = first_violation(np.abs(qd) > vlim)
+    if hit:
+        j, i = hit
+        raise FeasibilityError(
+            f"{plan.describe(t[i])}: |qd_{j + 1}| = {abs(qd[i, j]):.2f} rad/s exceeds "
+            f"{st.qdot_fraction:g} qdot_max = {vlim:.2f} rad/s (peak {np.abs(qd[:, j]).max():.2f} rad/s); "
+            f"lower the drawing or travel speed")
     tmax = arm.torque_limit()
-    for j in range(2):
-        lim = st.torque_fraction * tmax[j]
-        bad = np.flatnonzero(np.abs(tau[:, j]) > lim)
-        if bad.size:
-            i = int(bad[0])
-            raise FeasibilityError(
-                f"{plan.describe(t[i])}: the inverse-dynamics torque |tau_{j + 1}| = {abs(tau[i, j]):.3g} N m "
-                f"exceeds {st.torque_fraction:g} tau_max = {lim:.3g} N m (peak {np.abs(tau[:, j]).max():.3g} N m); "
-                f"lower the acceleration limit")
+    lims = st.torque_fraction * tmax
+    hit = first_violation(np.abs(tau) > lims)
+    if hit:
+        j, i = hit
+        raise FeasibilityError(
+            f"{plan.describe(t[i])}: the inverse-dynamics torque |tau_{j + 1}| = {abs(tau[i, j]):.3g} N m "
+            f"exceeds {st.torque_fraction:g} tau_max = {lims[j]:.3g} N m (peak {np.abs(tau[:, j]).max():.3g} N m); "
+            f"lower the acceleration limit")
     return {
         "q_range_deg": np.degrees(np.stack([q.min(0), q.max(0)], 1)).tolist(),
         "qd_max_rad_s": np.abs(qd).max(0).tolist(),

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from neuroarm.errors import ConfigError
-from neuroarm.painting.plan import FeasibilityError
+from neuroarm.painting.plan import FeasibilityError, first_violation
 
 DESIRED = (150, 180, 230)
 INK = (20, 20, 60)
@@ -173,14 +173,13 @@ class ServoCalibration:
     def check(self, q_deg: np.ndarray, t: np.ndarray) -> None:
         """Raise :class:`FeasibilityError` where a setpoint leaves the servo's calibrated travel."""
         a = np.asarray(q_deg, float) - np.asarray(self.offset_deg, float)
-        for j in range(2):
-            bad = np.flatnonzero((a[:, j] < self.angle_min_deg - 1e-9) | (a[:, j] > self.angle_max_deg + 1e-9))
-            if bad.size:
-                i = int(bad[0])
-                raise FeasibilityError(
-                    f"t = {t[i]:.3f} s: q{j + 1} = {q_deg[i, j]:.1f} deg is servo angle {a[i, j]:.1f} deg, outside "
-                    f"the calibrated travel {self.angle_min_deg:g}..{self.angle_max_deg:g} deg (offset "
-                    f"{self.offset_deg[j]:g} deg); change the servo offset")
+        hit = first_violation((a < self.angle_min_deg - 1e-9) | (a > self.angle_max_deg + 1e-9))
+        if hit:
+            j, i = hit
+            raise FeasibilityError(
+                f"t = {t[i]:.3f} s: q{j + 1} = {q_deg[i, j]:.1f} deg is servo angle {a[i, j]:.1f} deg, outside "
+                f"the calibrated travel {self.angle_min_deg:g}..{self.angle_max_deg:g} deg (offset "
+                f"{self.offset_deg[j]:g} deg); change the servo offset")
 
 
 def write_setpoints(path, t: np.ndarray, q: np.ndarray, pen: np.ndarray, calibration: ServoCalibration) -> None:
