@@ -20,4 +20,4 @@ are bit-for-bit reproducible and equal the uncompiled reference.
 from numba import njit
 
 kernel = njit(cache=True, inline="always")
-step_kernel = njit
+step_kernel = njit(_nrt=False)

@@ -69,10 +69,11 @@ def _kernel_name(kernel) -> tuple[str, str]:
 
 
 @lru_cache(maxsize=None)
-def compiled_engine(kernel) -> ModuleType:
-    """The compiled loop bound to ``kernel`` (imported from the on-disk cache when present)."""
+def compiled_engine(kernel, n_dof: int = 2) -> ModuleType:
+    """The compiled loop bound to ``kernel`` for an arm of ``n_dof`` joints (imported from the
+    on-disk cache when present)."""
     module, name = _kernel_name(kernel)
-    tag = f"{module.replace('.', '_')}__{name}_{source_hash()}"
+    tag = f"{module.replace('.', '_')}__{name}_n{int(n_dof)}_{source_hash()}"
     directory = cache_dir() / "engines"
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"loop_{tag}.py"
@@ -84,6 +85,7 @@ def compiled_engine(kernel) -> ModuleType:
             "from neuroarm.references.kernels import reference_eval\n"
             "from neuroarm.disturbances import disturbance_eval\n"
             f"from {module} import {name} as controller_step\n"
+            f"N_DOF = {int(n_dof)}\n"
             "_jit = njit(cache=True)\n"
             "_jit_parallel = njit(cache=True, parallel=True)\n")
         fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
@@ -98,12 +100,13 @@ def compiled_engine(kernel) -> ModuleType:
 
 
 @lru_cache(maxsize=None)
-def python_engine(kernel) -> SimpleNamespace:
+def python_engine(kernel, n_dof: int = 2) -> SimpleNamespace:
     """The same loop run by the Python interpreter, with the top-level kernels uncompiled."""
     ns = {
         "math": math, "np": np, "prange": range, "_jit": lambda f: f, "_jit_parallel": lambda f: f,
         "plant_state_derivative": state_derivative.py_func, "reference_eval": reference_eval.py_func,
         "disturbance_eval": disturbance_eval.py_func, "controller_step": getattr(kernel, "py_func", kernel),
+        "N_DOF": int(n_dof),
     }
     exec(compile(_body(), str(_LOOP), "exec"), ns)
     return SimpleNamespace(**{k: v for k, v in ns.items() if k.startswith("run_") or k.startswith("STATUS")})

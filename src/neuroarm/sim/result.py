@@ -12,10 +12,11 @@ import numpy as np
 from neuroarm.errors import ConfigError
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
+def _readonly(a) -> np.ndarray:
+    """A read-only float64 view of ``a`` (no copy: the engine's log columns are kept as views)."""
+    v = np.asarray(a, dtype=np.float64).view()
+    v.setflags(write=False)
+    return v
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,7 @@ class SimResult:
 
     def __post_init__(self):
         for name in self._ARRAYS:
-            object.__setattr__(self, name, _readonly(np.asarray(getattr(self, name), dtype=float)))
+            object.__setattr__(self, name, _readonly(getattr(self, name)))
 
     # ------------------------------------------------------------------ derived signals
     @property

@@ -77,7 +77,8 @@ class Problem:
 
     def engine(self):
         kernel = type(self.controller).kernel  # an instance access would bind the dispatcher as a method
-        return engine.compiled_engine(kernel) if self.engine_kind == "compiled" else engine.python_engine(kernel)
+        build = engine.compiled_engine if self.engine_kind == "compiled" else engine.python_engine
+        return build(kernel, self.n)
 
 
 def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
@@ -104,7 +105,7 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
     x_stop = np.empty(nx)
     start = time.perf_counter()
     status, n_saved, steps = p.engine().run_single(
-        p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, n, p.dt, p.n_steps, p.save_every, p.control_every,
+        p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps, p.save_every, p.control_every,
         METHODS[p.method], p.bound, logs["t"], logs["x"], logs["ref"], logs["tau_cmd"], logs["tau"],
         logs["tau_d"], x_stop)
     wall = time.perf_counter() - start
@@ -197,6 +198,6 @@ def simulate_batch(problem: Problem, plant_parameters: np.ndarray):
     x_final = np.empty((b, p.nx))
     status = np.empty(b, dtype=np.int64)
     steps = np.empty(b, dtype=np.int64)
-    p.engine().run_batch(pps, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.n, p.dt, p.n_steps,
+    p.engine().run_batch(pps, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps,
                          p.control_every, METHODS[p.method], p.bound, x_final, status, steps)
     return x_final, status
