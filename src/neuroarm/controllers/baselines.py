@@ -60,16 +60,13 @@ def computed_torque_step(cp, t, x, ref, tau, dx):
     v1 = ref[4] + cp[_KD] * (ref[2] - qd1) + cp[_KP] * (ref[0] - q1)
     v2 = ref[5] + cp[_KD + 1] * (ref[3] - qd2) + cp[_KP + 1] * (ref[1] - q2)
     m11, m12, m22 = pk.mass_matrix(cp, q2)
-    t1 = m11 * v1 + m12 * v2
-    t2 = m12 * v1 + m22 * v2
-    if cp[_FLAGS] != 0.0:
-        c1, c2 = pk.coriolis_vector(cp, q2, qd1, qd2)
-        t1 += c1
-        t2 += c2
-    if cp[_FLAGS + 1] != 0.0:
-        g1, g2 = pk.gravity(cp, q1, q2)
-        t1 += g1
-        t2 += g2
+    # C qd and g are always evaluated and weighted by their 0/1 flags: outside a branch their
+    # sines and cosines share two sincos calls with M's.
+    c1, c2 = pk.coriolis_vector(cp, q2, qd1, qd2)
+    g1, g2 = pk.gravity(cp, q1, q2)
+    wc, wg = cp[_FLAGS], cp[_FLAGS + 1]
+    t1 = m11 * v1 + m12 * v2 + wc * c1 + wg * g1
+    t2 = m12 * v1 + m22 * v2 + wc * c2 + wg * g2
     if cp[_FLAGS + 2] != 0.0:
         f1, f2 = pk.friction(cp, qd1, qd2)
         t1 += f1

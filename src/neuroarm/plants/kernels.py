@@ -54,9 +54,13 @@ def coriolis_vector(p, q2, qd1, qd2):
 @kernel
 def gravity(p, q1, q2):
     """Gravity torques ``(g1, g2)`` in N m."""
-    c12 = math.cos(q1 + q2)
+    # cos(q1 + q2) from the sines and cosines of q1 and q2: with M and C in the same kernel this
+    # is two sincos calls where cos(q1 + q2) would be a third trigonometric call.
+    c1 = math.cos(q1)
+    c2 = math.cos(q2)
+    c12 = c1 * c2 - math.sin(q1) * math.sin(q2)
     g2 = p[M2] * p[LC2] * p[G] * c12
-    return (p[M1] * p[LC1] + p[M2] * p[L1]) * p[G] * math.cos(q1) + g2, g2
+    return (p[M1] * p[LC1] + p[M2] * p[L1]) * p[G] * c1 + g2, g2
 
 
 @kernel

@@ -92,12 +92,16 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     next_log = 0
     status = STATUS_OK
     h = dt
+    rk4 = method == 0
     k = 0
     # The four RK4 stages are written out: a loop over stages measured 40 % slower.  Each stage
-    # evaluates the law (continuous mode), the disturbance and the plant at its own time.
+    # evaluates the law (continuous mode), the disturbance and the plant at its own time; stage
+    # times are k dt, (k + 1/2) dt and (k + 1) dt exactly, so what stage 4 evaluates at (k + 1) dt
+    # is the next step's stage-1 value and is not evaluated twice.
     # k == n_steps is a last pass that evaluates and logs the final state.
     while k <= n_steps:
         t = k * dt
+        carried = rk4 and k > 0  # the disturbance (and, continuous, the reference) is already at t
         final = k == n_steps
         while next_change < schedule.shape[0] and schedule[next_change, 0] <= t + 1e-9 * dt:
             pp[int(schedule[next_change, 1])] = schedule[next_change, 2]
@@ -109,13 +113,14 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         if log:
             next_log += save_every
         # stage 1 at (t, x); in sampled mode k1's controller part keeps the rate of the period
-        if sample or log:
+        if (sample or log) and not (carried and continuous):
             reference_eval(rp, t, ref)
         if sample:
             controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
                 tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-        disturbance_eval(dp, t, taud)
+        if not carried:
+            disturbance_eval(dp, t, taud)
         if log:
             if final and t_log.shape[0] <= n_log:
                 break
@@ -141,7 +146,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
                 x[i] += h * k1[i]
         else:
             # stage 2 at t + h/2
-            th = t + 0.5 * h
+            th = (k + 0.5) * dt
+            t1 = (k + 1) * dt
             for i in range(na):
                 xt[i] = x[i] + 0.5 * h * k1[i]
             for i in range(na, n_int):
@@ -172,11 +178,11 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             for i in range(na, n_int):
                 xt[i] = x[i] + h * k3[i]
             if continuous:
-                reference_eval(rp, t + h, ref)
-                controller_step(cp, t + h, xt, ref, tau_cmd, k4)
+                reference_eval(rp, t1, ref)
+                controller_step(cp, t1, xt, ref, tau_cmd, k4)
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-            disturbance_eval(dp, t + h, taud)
+            disturbance_eval(dp, t1, taud)
             for i in range(n):
                 tau_net[i] = tau[i] - taud[i]
             plant_state_derivative(pp, xt, tau_net, k4)
