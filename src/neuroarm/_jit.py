@@ -4,20 +4,27 @@
 built from: the arm's M, C, g, friction, kinematics, polynomial evaluation.  They are inlined in
 numba's own IR into whatever calls them.
 
-``@step_kernel`` (plain ``numba.njit``) marks the functions the engine loop calls directly:
-the plant's state derivative, the reference, the disturbance and every controller's control law.
-They are compiled in the same process as the engine that calls them, so LLVM inlines them and
-removes the reference counting of their array arguments; the engine module is then cached on
-disk with them inside.  They must not be cached themselves: a kernel loaded from numba's cache
-arrives as object code that LLVM cannot inline.
+``@step_kernel`` marks what the engine loop calls at every integrator stage: the plant's state
+derivative and every controller's control law.  They are inlined in numba's IR too, into the
+loop ``neuroarm.sim.loop.run_single``, which is compiled without numba's reference counting
+(``_nrt=False``): the loop allocates nothing, its caller passes the scratch space.
 
-Measured on the speed workload (Lewis arm, computed torque, 20,000 RK4 steps): step kernels
-inlined by numba's IR instead of LLVM cost 8.3 ms against 6.0 ms per run; a cached arm
-kernel called on its own costs 78 ns against 35 ns inlined.  ``fastmath`` is never used: runs
-are bit-for-bit reproducible and equal the uncompiled reference.
+``@time_kernel`` marks the functions of time alone, the reference and the disturbance: compiled
+once and cached, then called by every engine (inlining them saved 1 % of the run time and cost
+10 s of compilation per engine).
+
+Neither kind has reference counting, so a step or time kernel that allocates is a compile error
+rather than a slow loop.  Measured on the speed workload (Lewis arm, computed torque, 20,000
+RK4 steps, in one process, interleaved): reference counting around the kernels' array arguments,
+atomic increments and decrements, took 11 % of the run; its removal from the kernels gained
+10 %, and inlining plant and controller into a loop free of reference counting another 7 %.
+Kernels left as separate functions are not inlined by LLVM (each call passes every array as
+seven scalars).  ``fastmath`` is never used: runs are bit-for-bit reproducible and equal the
+uncompiled reference.
 """
 
 from numba import njit
 
 kernel = njit(cache=True, inline="always")
-step_kernel = njit(_nrt=False)
+step_kernel = njit(cache=True, inline="always", _nrt=False)
+time_kernel = njit(cache=True, _nrt=False)

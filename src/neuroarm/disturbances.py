@@ -11,7 +11,7 @@ import math
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from neuroarm._jit import kernel, step_kernel
+from neuroarm._jit import kernel, time_kernel
 from pydantic import Field, model_validator
 
 from neuroarm.config import StrictModel
@@ -82,7 +82,7 @@ def disturbance_parameters(terms, n_dof: int) -> np.ndarray:
     return out
 
 
-@step_kernel
+@time_kernel
 def disturbance_eval(dp, t, out):
     """Load torque ``tau_d(t)`` (N m) into ``out`` (n,); input-side terms enter with a minus sign."""
     for i in range(out.shape[0]):

@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from neuroarm._jit import kernel, step_kernel
+from neuroarm._jit import kernel, time_kernel
 
 from neuroarm.kinematics.kernels import task_to_joint
 
@@ -55,7 +55,7 @@ def _ppoly_eval(rp, t, axis, n_axes):
     return v, d1, d2
 
 
-@step_kernel
+@time_kernel
 def reference_eval(rp, t, out):
     kind = int(rp[0])
     n = int(rp[1])

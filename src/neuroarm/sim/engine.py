@@ -86,7 +86,7 @@ def compiled_engine(kernel, n_dof: int = 2) -> ModuleType:
             "from neuroarm.disturbances import disturbance_eval\n"
             f"from {module} import {name} as controller_step\n"
             f"N_DOF = {int(n_dof)}\n"
-            "_jit = njit(cache=True)\n"
+            "_jit_nrt_free = njit(cache=True, _nrt=False)\n"
             "_jit_parallel = njit(cache=True, parallel=True)\n")
         fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
@@ -103,10 +103,11 @@ def compiled_engine(kernel, n_dof: int = 2) -> ModuleType:
 def python_engine(kernel, n_dof: int = 2) -> SimpleNamespace:
     """The same loop run by the Python interpreter, with the top-level kernels uncompiled."""
     ns = {
-        "math": math, "np": np, "prange": range, "_jit": lambda f: f, "_jit_parallel": lambda f: f,
+        "math": math, "np": np, "prange": range, "_jit_nrt_free": lambda f: f, "_jit_parallel": lambda f: f,
         "plant_state_derivative": state_derivative.py_func, "reference_eval": reference_eval.py_func,
         "disturbance_eval": disturbance_eval.py_func, "controller_step": getattr(kernel, "py_func", kernel),
         "N_DOF": int(n_dof),
     }
     exec(compile(_body(), str(_LOOP), "exec"), ns)
-    return SimpleNamespace(**{k: v for k, v in ns.items() if k.startswith("run_") or k.startswith("STATUS")})
+    return SimpleNamespace(**{k: v for k, v in ns.items()
+                              if k.startswith(("run_", "STATUS")) or k == "work_size"})

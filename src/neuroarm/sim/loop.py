@@ -27,7 +27,7 @@ from neuroarm.references.kernels import reference_eval
 
 controller_step = None  # bound by neuroarm.sim.engine
 N_DOF = 2  # bound by neuroarm.sim.engine: the arm's joint count, a compile-time constant
-_jit = njit(cache=True)
+_jit_nrt_free = njit(cache=True, _nrt=False)
 _jit_parallel = njit(cache=True, parallel=True)
 
 # ---- engine body ----
@@ -37,9 +37,16 @@ STATUS_NONFINITE = 1
 STATUS_BOUND = 2
 
 
-@_jit
+@_jit_nrt_free
+def work_size(n_params, nx, n):
+    """Length of the scratch vector ``run_single`` works in: plant parameters, the state, the
+    RK4 stage state and four slopes (nx each), the reference (3 n) and four torques (n each)."""
+    return n_params + 6 * nx + 7 * n
+
+
+@_jit_nrt_free
 def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, control_every,
-               method, bound, t_log, x_log, ref_log, taucmd_log, tau_log, taud_log, x_stop):
+               method, bound, t_log, x_log, ref_log, taucmd_log, tau_log, taud_log, x_stop, work):
     """Integrate ``n_steps`` fixed steps of ``dt`` s from ``x0``.
 
     Parameters
@@ -56,6 +63,7 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     t_log, x_log, ref_log, taucmd_log, tau_log, taud_log : preallocated logs, one row every
         ``save_every`` steps plus the final one (when there is room).
     x_stop : (2 n + n_xc,) receives the state at which the run ended (the offending one on divergence).
+    work : (work_size(P, nx, n),) scratch space; its contents on entry do not matter.
 
     Returns
     -------
@@ -63,26 +71,38 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
 
     Notes
     -----
-    The kernels are called directly from this one function, never through helpers that pass
-    arrays on (see :mod:`neuroarm._jit`).  The joint count ``N_DOF`` is a constant of the
-    generated module, so the loops over the arm's state (``range(na)``) are unrolled; the
-    controller's states ``na:`` have a loop of their own (measured: 12 % of the run time).
+    The loop and every kernel it calls are compiled as one function without numba's reference
+    counting (it allocates nothing: the caller passes ``work``), so the kernels inline into it
+    with no atomic counter updates around their array arguments.  The joint count ``N_DOF`` is
+    a constant of the generated module, so the loops over the arm's state (``range(na)``) are
+    unrolled; the controller's states ``na:`` have a loop of their own.
     """
     n = N_DOF
     na = 2 * n
     nx = x0.shape[0]
-    pp = pp0.copy()
-    x = x0.copy()
-    xt = np.empty(nx)
-    k1 = np.zeros(nx)
-    k2 = np.zeros(nx)
-    k3 = np.zeros(nx)
-    k4 = np.zeros(nx)
-    ref = np.empty(3 * n)
-    tau_cmd = np.empty(n)
-    tau = np.empty(n)
-    taud = np.empty(n)
-    tau_net = np.empty(n)
+    npp = pp0.shape[0]
+    pp = work[:npp]
+    o = npp
+    x = work[o:o + nx]
+    xt = work[o + nx:o + 2 * nx]
+    k1 = work[o + 2 * nx:o + 3 * nx]
+    k2 = work[o + 3 * nx:o + 4 * nx]
+    k3 = work[o + 4 * nx:o + 5 * nx]
+    k4 = work[o + 5 * nx:o + 6 * nx]
+    o += 6 * nx
+    ref = work[o:o + 3 * n]
+    tau_cmd = work[o + 3 * n:o + 4 * n]
+    tau = work[o + 4 * n:o + 5 * n]
+    taud = work[o + 5 * n:o + 6 * n]
+    tau_net = work[o + 6 * n:o + 7 * n]
+    for i in range(npp):
+        pp[i] = pp0[i]
+    for i in range(nx):
+        x[i] = x0[i]
+        k1[i] = 0.0
+        k2[i] = 0.0
+        k3[i] = 0.0
+        k4[i] = 0.0
     sampled = control_every > 0
     continuous = not sampled
     n_int = na if sampled else nx  # sampled: the controller state moves by Euler, once a period
@@ -219,7 +239,9 @@ def run_batch(pp_batch, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, control_
     """Run one simulation per row of ``pp_batch`` (B, P) on all cores; final states into ``x_final`` (B, nx)."""
     n = N_DOF
     nx = x0.shape[0]
+    n_work = work_size(pp_batch.shape[1], nx, n)
     for b in prange(pp_batch.shape[0]):
+        work = np.empty(n_work)
         t_log = np.empty(1)
         x_log = np.empty((1, nx))
         ref_log = np.empty((1, 3 * n))
@@ -228,7 +250,7 @@ def run_batch(pp_batch, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, control_
         u3 = np.empty((1, n))
         xs = np.empty(nx)
         st, n_log, kk = run_single(pp_batch[b], schedule, rp, dp, cp, x0, tau_max, dt, n_steps, n_steps + 1,
-                                   control_every, method, bound, t_log, x_log, ref_log, u1, u2, u3, xs)
+                                   control_every, method, bound, t_log, x_log, ref_log, u1, u2, u3, xs, work)
         for i in range(nx):
             x_final[b, i] = xs[i]
         status[b] = st

@@ -103,11 +103,13 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
     logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx)), ref=np.empty((n_log, 3 * n)),
                 tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)), tau_d=np.empty((n_log, n)))
     x_stop = np.empty(nx)
+    eng = p.engine()
+    work = np.empty(eng.work_size(p.pp.size, nx, n))
     start = time.perf_counter()
-    status, n_saved, steps = p.engine().run_single(
+    status, n_saved, steps = eng.run_single(
         p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps, p.save_every, p.control_every,
         METHODS[p.method], p.bound, logs["t"], logs["x"], logs["ref"], logs["tau_cmd"], logs["tau"],
-        logs["tau_d"], x_stop)
+        logs["tau_d"], x_stop, work)
     wall = time.perf_counter() - start
     t_stop = steps * p.dt
     if status == 0:
