@@ -152,9 +152,12 @@ def test_joint_sinusoid_values():
     q, qd, qdd = ref.evaluate(t, LEWIS)
     th = np.array([2.0, 5.0]) * t + [0.2, 1.0]
     a, w = np.array([0.3, 0.7]), np.array([2.0, 5.0])
-    assert_allclose(q[0], 0.1 + a * np.sin(th), rtol=1e-15)
-    assert_allclose(qd[0], a * w * np.cos(th), rtol=1e-15)
-    assert_allclose(qdd[0], -a * w ** 2 * np.sin(th), rtol=1e-15)
+    # Within 4 ulp of each term's scale (offset + amplitude, a w, a w^2): near a zero crossing a
+    # relative bound would only test that two codes round w t + phase the same way.
+    ulp = np.finfo(float).eps
+    assert np.all(np.abs(q[0] - (0.1 + a * np.sin(th))) <= 4 * ulp * (0.1 + a))
+    assert np.all(np.abs(qd[0] - a * w * np.cos(th)) <= 4 * ulp * a * w)
+    assert np.all(np.abs(qdd[0] + a * w ** 2 * np.sin(th)) <= 4 * ulp * a * w ** 2)
 
 
 # ---------------------------------------------------------------------------- point to point

@@ -17,7 +17,10 @@ from pydantic import Field, model_validator
 from neuroarm.config import StrictModel
 
 SINE, PULSE_TRAIN, CONSTANT = 0, 1, 2
-TERM_WIDTH = 9  # kind, joint, sign, amplitude, omega, phase, width, period, start
+# kind, joint, sign, amplitude, omega, phase, width, period, start, cos(phase), sin(phase),
+# shares (1: a sine whose omega is that of the sine row before it)
+TERM_WIDTH = 12
+_COS_PHASE, _SIN_PHASE, _SHARES = 9, 10, 11
 
 
 class SineTorque(StrictModel):
@@ -67,6 +70,7 @@ def disturbance_parameters(terms, n_dof: int) -> np.ndarray:
     from neuroarm.errors import ConfigError
 
     out = np.zeros((len(terms), TERM_WIDTH))
+    omega_before = None
     for i, term in enumerate(terms):
         if term.joint > n_dof:
             raise ConfigError(f"disturbance[{i}].joint must be 1..{n_dof}; got {term.joint}")
@@ -75,6 +79,9 @@ def disturbance_parameters(terms, n_dof: int) -> np.ndarray:
         row[1], row[2], row[3] = term.joint - 1, sign, term.amplitude
         if isinstance(term, SineTorque):
             row[0], row[4], row[5] = SINE, term.omega, term.phase
+            row[_COS_PHASE], row[_SIN_PHASE] = math.cos(term.phase), math.sin(term.phase)
+            row[_SHARES] = float(term.omega == omega_before)
+            omega_before = term.omega
         elif isinstance(term, PulseTrain):
             row[0], row[6], row[7], row[8] = PULSE_TRAIN, term.width, term.period, term.start
         else:
@@ -87,12 +94,19 @@ def disturbance_eval(dp, t, out):
     """Load torque ``tau_d(t)`` (N m) into ``out`` (n,); input-side terms enter with a minus sign."""
     for i in range(out.shape[0]):
         out[i] = 0.0
+    s = 0.0
+    c = 1.0
     for r in range(dp.shape[0]):
         kind = int(dp[r, 0])
         j = int(dp[r, 1])
         a = dp[r, 2] * dp[r, 3]
         if kind == SINE:
-            out[j] += a * math.sin(dp[r, 4] * t + dp[r, 5])
+            # sin(w t + phase) = sin(w t) cos(phase) + cos(w t) sin(phase): sines of one omega
+            # (8 sin 2t and 8 cos 2t, say) share one sincos call
+            if dp[r, _SHARES] == 0.0:
+                s = math.sin(dp[r, 4] * t)
+                c = math.cos(dp[r, 4] * t)
+            out[j] += a * (s * dp[r, _COS_PHASE] + c * dp[r, _SIN_PHASE])
         elif kind == PULSE_TRAIN:
             s = t - dp[r, 8]
             if s >= 0.0:

@@ -60,12 +60,18 @@ def reference_eval(rp, t, out):
     kind = int(rp[0])
     n = int(rp[1])
     if kind == JOINT_SINE:
-        # per joint: offset, amplitude, omega, phase
+        # per joint: offset, amplitude, omega, cos(phase), sin(phase), shares (omega of the joint
+        # before: its sin(w t), cos(w t) are reused); sin(w t + phase) by the addition formula
+        s0 = 0.0
+        c0 = 1.0
         for i in range(n):
-            b = HEADER + 4 * i
-            c, a, w, ph = rp[b], rp[b + 1], rp[b + 2], rp[b + 3]
-            s = math.sin(w * t + ph)
-            co = math.cos(w * t + ph)
+            b = HEADER + 6 * i
+            c, a, w, cph, sph = rp[b], rp[b + 1], rp[b + 2], rp[b + 3], rp[b + 4]
+            if rp[b + 5] == 0.0:
+                s0 = math.sin(w * t)
+                c0 = math.cos(w * t)
+            s = s0 * cph + c0 * sph
+            co = c0 * cph - s0 * sph
             out[i] = c + a * s
             out[n + i] = a * w * co
             out[2 * n + i] = -a * w * w * s

@@ -65,7 +65,10 @@ class JointSinusoid(Reference):
 
     def parameters(self, arm) -> np.ndarray:
         n = arm.n_dof
-        cols = [per_joint(getattr(self, f), n, f"reference.{f}") for f in ("offset", "amplitude", "omega", "phase")]
+        offset, amplitude, omega, phase = (per_joint(getattr(self, f), n, f"reference.{f}")
+                                           for f in ("offset", "amplitude", "omega", "phase"))
+        shares = np.r_[0.0, omega[1:] == omega[:-1]]  # same omega as the joint before: one sincos
+        cols = [offset, amplitude, omega, np.cos(phase), np.sin(phase), shares]
         return np.concatenate([[k.JOINT_SINE, n], np.stack(cols, axis=1).ravel()])
 
 
