@@ -70,3 +70,43 @@ def test_errors_are_one_line_with_status_2(args, message, capsys, tmp_path):
 def test_console_script_exit_status():
     proc = subprocess.run([sys.executable, "-m", "neuroarm", "run", "baseline/nope"], capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+
+
+def test_console_script_run_draws_the_figures_in_a_second_process(tmp_path):
+    out = tmp_path / "cs"
+    proc = subprocess.run([sys.executable, "-m", "neuroarm", "run", "baseline/ct-lewis-circle", "--set",
+                           "sim.t_final=0.5", "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["joints.png", "metrics.json", "scenario.toml", "torques.png", "tracking_error.png",
+                     "trajectory.csv"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".neuroarm-")], "scratch files left behind"
+
+
+def test_figures_drawn_here_when_the_figure_process_fails(tmp_path):
+    from neuroarm.plots.worker import FigureProcess
+    from neuroarm.scenarios import run_scenario, write_outputs
+
+    loaded = load_scenario("baseline/ct-lewis-circle", ["sim.t_final=0.3"])
+    result, metrics = run_scenario(loaded)
+    with FigureProcess() as figures:
+        figures._proc.kill()
+        figures._proc.wait()
+        write_outputs(tmp_path / "o", loaded, result, metrics, figure_process=figures)
+        assert figures.wait() != ""
+    for name in ("tracking_error.png", "torques.png", "joints.png"):
+        assert (tmp_path / "o" / name).stat().st_size > 10_000, name
+
+
+def test_figure_process_draws_what_the_run_would(tmp_path):
+    from neuroarm.plots.worker import FigureProcess
+    from neuroarm.scenarios import run_scenario, write_outputs
+
+    loaded = load_scenario("baseline/ct-lewis-circle", ["sim.t_final=0.3"])
+    result, metrics = run_scenario(loaded)
+    with FigureProcess() as figures:
+        write_outputs(tmp_path / "w", loaded, result, metrics, figure_process=figures)
+        assert figures.wait() == ""
+    write_outputs(tmp_path / "h", loaded, result, metrics)
+    for name in ("tracking_error.png", "torques.png", "joints.png"):
+        assert (tmp_path / "w" / name).read_bytes() == (tmp_path / "h" / name).read_bytes(), name

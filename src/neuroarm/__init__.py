@@ -2,17 +2,37 @@
 
 Arm models, analytic references, a compiled closed-loop engine, baseline and published
 controllers, paper scenarios as data, metrics and figures.
+
+The names below are imported on first use (``neuroarm.simulate``, ``neuroarm.TwoLinkArm``, ...),
+so that ``import neuroarm.errors`` or the figure worker does not load numba and the models.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
-from neuroarm import metrics  # noqa: E402
-from neuroarm.controllers import PD, ComputedTorque, PDGravity  # noqa: E402
-from neuroarm.disturbances import ConstantTorque, ParameterChange, PulseTrain, SineTorque  # noqa: E402
-from neuroarm.plants import TwoLinkArm, arm_from_preset  # noqa: E402
-from neuroarm.references import ExpSinusoid, JointSinusoid, Quintic, TaskCircle, TaskPath  # noqa: E402
-from neuroarm.sim import SimResult, simulate  # noqa: E402
+_EXPORTS = {
+    "metrics": "neuroarm.metrics",
+    "simulate": "neuroarm.sim", "SimResult": "neuroarm.sim",
+    "TwoLinkArm": "neuroarm.plants", "arm_from_preset": "neuroarm.plants",
+    "PD": "neuroarm.controllers", "PDGravity": "neuroarm.controllers", "ComputedTorque": "neuroarm.controllers",
+    "JointSinusoid": "neuroarm.references", "TaskCircle": "neuroarm.references",
+    "ExpSinusoid": "neuroarm.references", "Quintic": "neuroarm.references", "TaskPath": "neuroarm.references",
+    "SineTorque": "neuroarm.disturbances", "PulseTrain": "neuroarm.disturbances",
+    "ConstantTorque": "neuroarm.disturbances", "ParameterChange": "neuroarm.disturbances",
+}
+__all__ = list(_EXPORTS)
 
-__all__ = ["metrics", "simulate", "SimResult", "TwoLinkArm", "arm_from_preset", "PD", "PDGravity", "ComputedTorque",
-           "JointSinusoid", "TaskCircle", "ExpSinusoid", "Quintic", "TaskPath", "SineTorque", "PulseTrain",
-           "ConstantTorque", "ParameterChange"]
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'neuroarm' has no attribute {name!r}")
+    mod = importlib.import_module(module)
+    value = mod if name == "metrics" else getattr(mod, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted([*globals(), *_EXPORTS])

@@ -1,5 +1,5 @@
 """``python -m neuroarm``: the command line."""
 
-from neuroarm.cli import main
+from neuroarm.cli import entry
 
-main()
+entry()

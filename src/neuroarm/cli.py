@@ -6,6 +6,7 @@ Bad input gives one line on stderr and exit status 2, never a traceback.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -63,14 +64,20 @@ def run(scenario: str = typer.Argument(..., help="scenario id (see 'neuroarm lis
         out: Path = typer.Option(Path("results/run"), "--out", help="output folder"),
         no_plots: bool = typer.Option(False, "--no-plots", help="skip the figures")) -> None:
     """Run one scenario; write metrics.json, trajectory.csv, scenario.toml and figures into --out."""
-    from neuroarm.scenarios import check_expected, load_scenario, run_scenario, write_outputs
+    from contextlib import nullcontext
 
-    loaded = load_scenario(scenario, set_ or [])
-    with _progress() as p:
-        task = p.add_task(f"simulating {loaded.id}", total=None)
-        result, metrics = run_scenario(loaded)
-        p.update(task, description="writing results")
-        write_outputs(out, loaded, result, metrics, plots=not no_plots)
+    from neuroarm.plots.worker import FigureProcess
+
+    # started first: the figure process imports matplotlib while this one loads and simulates
+    with (nullcontext() if no_plots else FigureProcess()) as figures:
+        from neuroarm.scenarios import check_expected, load_scenario, run_scenario, write_outputs
+
+        loaded = load_scenario(scenario, set_ or [])
+        with _progress() as p:
+            task = p.add_task(f"simulating {loaded.id}", total=None)
+            result, metrics = run_scenario(loaded)
+            p.update(task, description="writing results")
+            write_outputs(out, loaded, result, metrics, plots=not no_plots, figure_process=figures)
     rms = ", ".join(f"{v:.3g}" for v in metrics["rms_error_rad"])
     typer.echo(f"{loaded.id}: status {metrics['status']}, RMS error [{rms}] rad, "
                f"peak torque {max(metrics['peak_torque_nm']):.3g} N m -> {out}")
@@ -134,6 +141,22 @@ def _register_paint() -> None:
     except ImportError:
         return
     app.command("paint")(paint_command)
+
+
+def entry() -> None:
+    """The ``neuroarm`` console script: :func:`main`, then an exit without the interpreter's
+    teardown of numba, scipy and matplotlib (0.4 s of a 2 s ``neuroarm run``); every file is
+    closed by then and the output streams are flushed here."""
+    code = 0
+    try:
+        main()
+    except SystemExit as ex:
+        code = ex.code if isinstance(ex.code, int) else (0 if ex.code is None else 1)
+        if not isinstance(ex.code, (int, type(None))):
+            print(ex.code, file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def main(argv=None) -> None:

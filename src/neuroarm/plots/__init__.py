@@ -1,6 +1,20 @@
-"""Figures from a SimResult (matplotlib is imported here and nowhere in the core)."""
+"""Figures from a SimResult.
 
-from neuroarm.plots.figures import (envelope, joint_tracking_figure, run_figures, save, torque_figure,
-                                    tracking_error_figure)
+matplotlib is imported by :mod:`neuroarm.plots.figures` alone, on first use of a figure function
+(``neuroarm.plots.run_figures``, ...); :mod:`neuroarm.plots.signals` and
+:mod:`neuroarm.plots.worker` load without it.
+"""
 
-__all__ = ["envelope", "tracking_error_figure", "torque_figure", "joint_tracking_figure", "run_figures", "save"]
+import importlib
+
+_FIGURES = ("RunSignals", "envelope", "tracking_error_figure", "torque_figure", "joint_tracking_figure",
+            "run_figures", "save")
+__all__ = list(_FIGURES)
+
+
+def __getattr__(name: str):
+    if name not in _FIGURES:
+        raise AttributeError(f"module 'neuroarm.plots' has no attribute {name!r}")
+    value = getattr(importlib.import_module("neuroarm.plots.figures"), name)
+    globals()[name] = value
+    return value

@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from neuroarm.plots.signals import RunSignals  # noqa: E402
+
 _JOINT_STYLE = ("-", ":", "--", "-.")
 MAX_POINTS = 4000
 
@@ -39,17 +41,29 @@ def envelope(t, y, max_points: int = MAX_POINTS):
 def save(fig, path) -> Path:
     """Save a figure (PNG by default, by the file suffix) and close it."""
     path = Path(path)
-    # a figure with a layout engine needs no second, "tight" drawing pass (about 0.05 s each)
-    fig.savefig(path, dpi=120, bbox_inches=None if fig.get_layout_engine() is not None else "tight")
+    # a figure laid out in advance (fixed margins, see _framed) needs no second, "tight" pass
+    fixed = getattr(fig, "_neuroarm_fixed_layout", False) or fig.get_layout_engine() is not None
+    fig.savefig(path, dpi=120, bbox_inches=None if fixed else "tight")
     plt.close(fig)
     return path
+
+
+def _framed(n_rows: int, height: float, *, sharex: bool = True):
+    """A column of ``n_rows`` axes with fixed margins, in inches, so that saving needs no
+    layout pass (the constrained layout took about 0.1 s of drawing per figure)."""
+    fig, axes = plt.subplots(n_rows, 1, figsize=(6.4, height), sharex=sharex, squeeze=False)
+    fig.subplots_adjust(left=0.85 / 6.4, right=1 - 0.15 / 6.4, bottom=0.5 / height, top=1 - 0.35 / height,
+                        hspace=0.25)
+    fig._neuroarm_fixed_layout = True
+    return fig, axes
 
 
 def tracking_error_figure(result, *, title: str = "", ax=None):
     """Tracking error ``e_i(t)`` of every joint on one axis: joint 1 solid, joint 2 dotted."""
     fig = None
     if ax is None:
-        fig, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
+        fig, axes = _framed(1, 3.6)
+        ax = axes[0, 0]
     for i in range(result.n_dof):
         ax.plot(*envelope(result.t, result.error[:, i]), _JOINT_STYLE[i % 4], color="k", lw=1.0,
                 label=f"joint {i + 1}")
@@ -65,9 +79,10 @@ def tracking_error_figure(result, *, title: str = "", ax=None):
 def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | None = None, ylim=None):
     """Commanded torque per joint, with the applied torque, the actuator limit lines and,
     optionally, a reference (inverse-dynamics) torque dashed."""
+    result = RunSignals.of(result)
     n = result.n_dof
-    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False, layout="constrained")
-    limit = result.plant.torque_limit() if result.plant is not None else np.full(n, np.inf)
+    fig, axes = _framed(n, 2.2 * n)
+    limit = result.torque_limit
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(*envelope(result.t, result.tau_cmd[:, i]), color="C0", lw=1.0, label="commanded")
         if np.isfinite(limit[i]):
@@ -89,7 +104,7 @@ def torque_figure(result, *, title: str = "", reference_torque: np.ndarray | Non
 def joint_tracking_figure(result, *, title: str = ""):
     """Desired against actual angle of every joint."""
     n = result.n_dof
-    fig, axes = plt.subplots(n, 1, figsize=(6.4, 2.2 * n), sharex=True, squeeze=False, layout="constrained")
+    fig, axes = _framed(n, 2.2 * n)
     for i, ax in enumerate(axes[:, 0]):
         ax.plot(*envelope(result.t, result.q_ref[:, i]), "k--", lw=1.0, label="desired")
         ax.plot(*envelope(result.t, result.q[:, i]), color="C0", lw=1.0, label="actual")
@@ -104,6 +119,7 @@ def joint_tracking_figure(result, *, title: str = ""):
 def run_figures(result, out_dir, *, title: str = "") -> list[Path]:
     """The standard figures of ``neuroarm run``: tracking_error.png, torques.png, joints.png."""
     out = Path(out_dir)
+    result = RunSignals.of(result)
     return [save(tracking_error_figure(result, title=title), out / "tracking_error.png"),
             save(torque_figure(result, title=title), out / "torques.png"),
             save(joint_tracking_figure(result, title=title), out / "joints.png")]

@@ -77,20 +77,29 @@ def check_expected(metrics: dict, expected: dict) -> list[str]:
     return failures
 
 
-def write_outputs(out_dir, scenario: LoadedScenario, result, metrics: dict, *, plots: bool = True) -> Path:
+def write_outputs(out_dir, scenario: LoadedScenario, result, metrics: dict, *, plots: bool = True,
+                  figure_process=None) -> Path:
     """Write metrics.json, trajectory.csv, scenario.toml and the figures into ``out_dir``.
 
     Everything is written into a temporary folder first and moved into place at the end, so
-    an interrupted run never leaves half a result.
+    an interrupted run never leaves half a result.  With a started
+    :class:`neuroarm.plots.worker.FigureProcess` the figures are drawn there, while this process
+    writes the files; should it fail, they are drawn here.
     """
+    from neuroarm.plots.signals import RunSignals
+
     out = Path(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".neuroarm-", dir=out.parent))
     try:
+        signals = tmp.with_name(tmp.name + "-signals.npz")
+        if plots and figure_process is not None:
+            RunSignals.of(result).save(signals)
+            figure_process.submit(signals, tmp, scenario.id)
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         result.to_csv(tmp / "trajectory.csv")
         (tmp / "scenario.toml").write_text(scenario.to_toml())
-        if plots:
+        if plots and (figure_process is None or figure_process.wait()):
             from neuroarm.plots import run_figures
 
             run_figures(result, tmp, title=scenario.id)
@@ -99,4 +108,5 @@ def write_outputs(out_dir, scenario: LoadedScenario, result, metrics: dict, *, p
             os.replace(item, out / item.name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        signals.unlink(missing_ok=True)
     return out
