@@ -1,10 +1,12 @@
 """The closed-loop integration loop, written once for every controller.
 
-This file is a template.  :mod:`neuroarm.sim.engine` binds the four kernel names below to a
-plant, a controller, the reference and the disturbance, and either compiles the result with
-numba (one cached module per controller kind; numba's cache cannot keep functions that take
-other compiled functions as arguments, so each binding gets its own source file) or runs it
-as plain Python, the reference the compiled engine is tested against.
+This file is a template.  :mod:`neuroarm.sim.engine` binds the controller kernel and the
+joint count ``N_DOF`` below and either compiles the result with numba (one cached module per
+controller kind and joint count; numba's cache cannot keep functions that take other compiled
+functions as arguments, so each binding gets its own source file) or runs it as plain Python,
+the reference the compiled engine is tested against.  The plant and the control law are
+inlined into ``run_single``; the reference and the disturbance are called (see
+:mod:`neuroarm._jit`).
 
 State layout: ``x = [q (n), qd (n), xc (n_xc)]``.  Kernel signatures::
 
