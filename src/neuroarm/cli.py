@@ -154,8 +154,11 @@ def entry() -> None:
         code = ex.code if isinstance(ex.code, int) else (0 if ex.code is None else 1)
         if not isinstance(ex.code, (int, type(None))):
             print(ex.code, file=sys.stderr)
-    sys.stdout.flush()
-    sys.stderr.flush()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (BrokenPipeError, OSError):  # the reader went away (``neuroarm list | head``)
+            pass
     os._exit(code)
 
 

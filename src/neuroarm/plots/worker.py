@@ -25,13 +25,20 @@ class FigureProcess:
     """
 
     def __init__(self):
-        self._proc = subprocess.Popen([sys.executable, "-m", "neuroarm.plots.worker"], stdin=subprocess.PIPE,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         self._submitted = False
+        self._failure = ""
+        try:
+            self._proc = subprocess.Popen([sys.executable, "-m", "neuroarm.plots.worker"], stdin=subprocess.PIPE,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        except OSError as err:  # no second process here: the run draws its figures itself
+            self._proc = None
+            self._failure = f"figure process not started: {err}"
 
     def submit(self, signals_file: Path, out_dir: Path, title: str) -> None:
         """Hand the worker its one job: draw the figures of ``signals_file`` into ``out_dir``."""
         job = {"signals": str(signals_file), "out": str(out_dir), "title": title}
+        if self._proc is None:
+            return
         try:
             self._proc.stdin.write(json.dumps(job) + "\n")
             self._proc.stdin.close()
@@ -41,6 +48,8 @@ class FigureProcess:
 
     def wait(self) -> str:
         """Block until the worker ends; ``""`` when it drew the figures, else why it did not."""
+        if self._proc is None:
+            return self._failure
         err = self._proc.stderr.read()
         self._proc.wait()
         if self._submitted and self._proc.returncode == 0:
@@ -52,7 +61,7 @@ class FigureProcess:
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._proc.poll() is None:
+        if self._proc is not None and self._proc.poll() is None:
             self._proc.kill()
             self._proc.wait()
 
