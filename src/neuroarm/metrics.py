@@ -2,11 +2,19 @@
 
 All functions take a :class:`~neuroarm.sim.SimResult`; windows are ``(t0, t1)`` in s, inclusive.
 Integrals use the trapezoidal rule over the logged samples.
+
+:func:`summary`, the figures of ``metrics.json``, reads them from the running figures the engine
+accumulated while it logged (:mod:`neuroarm.sim.metric_kernels`), or, for other windows, runs
+the same compiled accumulation over the stored rows; the numpy functions of this module give
+the same numbers (the tests hold the two together) and serve single figures.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from neuroarm.errors import ConfigError
+from neuroarm.sim import metric_kernels as mk
 
 
 def _masked(result, window):
@@ -78,7 +86,7 @@ def saturation_fraction(result, window=None) -> np.ndarray:
 
 
 def state_norm_max(result) -> dict[str, float]:
-    """Largest norm over the run of each named controller-state block (``norm_<block>`` series)."""
+    """Largest norm over the run of each ``norm_<name>`` series of the controller's diagnostics."""
     out = {}
     for name, series in result.diagnostics().items():
         if name.startswith("norm_") and len(series):
@@ -128,16 +136,24 @@ def logged_samples(window, t_final: float, dt: float, save_every: int = 1) -> in
     return count
 
 
-def _clip(name: str, window, horizon: float, warnings: list[str]):
-    """``window`` cut at the horizon, with a warning when it reached past it."""
+def clip_window(window, horizon: float) -> tuple[tuple[float, float] | None, bool]:
+    """``window`` (s) cut at the horizon, and whether it reached past it."""
     if window is None:
-        return None
+        return None, False
     t0, t1 = float(window[0]), float(window[1])
     if t1 > horizon * (1 + 1e-12):
+        return (t0, float(horizon)), True
+    return (t0, t1), False
+
+
+def _clip(name: str, window, horizon: float, warnings: list[str]):
+    """``window`` cut at the horizon, with a warning when it reached past it."""
+    clipped, cut = clip_window(window, horizon)
+    if cut:
+        t0, t1 = float(window[0]), float(window[1])
         warnings.append(f"metrics.{name} [{t0:g}, {t1:g}] s reaches past the horizon {horizon:g} s: "
                         f"clipped to [{t0:g}, {min(t1, horizon):g}] s")
-        t1 = horizon
-    return (t0, t1)
+    return clipped
 
 
 def _finite_or_null(value, key: str, warnings: list[str]):
@@ -173,12 +189,16 @@ FINAL_ERROR_FLOOR_RAD = 1e-3
 (a run started on the reference has |e(0)| = 0)."""
 
 
-def run_warnings(result, figures: dict) -> list[str]:
+def run_warnings(result, figures: dict, *, ends=None) -> list[str]:
     """What a reader of a run's figures must not miss, one line each: torque saturated more
     than 5 % of the time, commanded torque above 10x the limit, joint travel exceeded, a final
-    tracking error larger than the initial one (and than 1 mrad)."""
+    tracking error larger than the initial one (and than 1 mrad).
+
+    ``ends``: ``(e_first, e_last, t_last)``, the first and last logged error (n,) rad and the time
+    of the last sample, s, when there are at least 2 samples; default from the result's rows.
+    """
     warnings = []
-    limit = result.plant.torque_limit() if result.plant is not None else np.full(result.n_dof, np.inf)
+    limit = _limit(result)
     sat = figures["saturation_fraction"]
     for j in _joints(sat, lambda j, v: v > SATURATION_WARN):
         warnings.append(f"joint {j + 1}: torque at its {limit[j]:.3g} N m limit {100 * sat[j]:.3g} % of the time")
@@ -191,12 +211,54 @@ def run_warnings(result, figures: dict) -> list[str]:
     for j in _joints(first, lambda j, v: True):
         warnings.append(f"joint {j + 1}: outside its travel [{lo[j]:.3g}, {hi[j]:.3g}] rad {100 * frac[j]:.3g} % "
                         f"of the time, first at t = {first[j]:.4g} s")
-    if len(result.t) >= 2:
-        e0, e1 = (float(np.linalg.norm(result.error[i])) for i in (0, -1))
+    if ends is None and len(result.t) >= 2:
+        ends = (result.error[0], result.error[-1], result.t[-1])
+    if ends is not None:
+        e0, e1 = (float(np.linalg.norm(e)) for e in ends[:2])
         if e1 > max(e0, FINAL_ERROR_FLOOR_RAD):
-            warnings.append(f"final tracking error |e({result.t[-1]:.4g} s)| = {e1:.3g} rad is larger than the "
+            warnings.append(f"final tracking error |e({ends[2]:.4g} s)| = {e1:.3g} rad is larger than the "
                             f"initial |e(0)| = {e0:.3g} rad")
     return warnings
+
+
+def _limit(result) -> np.ndarray:
+    return result.plant.torque_limit() if result.plant is not None else np.full(result.n_dof, np.inf)
+
+
+def metric_parameters(result, rms_window=None, max_window=None) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The parameters ``mp`` of :func:`neuroarm.sim.metric_kernels.metrics_sample` for a result's
+    arm and controller over the given windows (already cut at the horizon), and the names of
+    its state norms."""
+    slices = {} if result.controller is None or result.plant is None else result.controller.norm_slices(result.plant)
+    n_xc = int(np.asarray(result.x_stop).size) - 2 * result.n_dof
+    ranges = [sl.indices(n_xc)[:2] for sl in slices.values()]
+    plant = result.plant
+    mp = mk.metric_parameters(result.n_dof, ranges, torque_limit=_limit(result),
+                              q_min=getattr(plant, "q_min", None), q_max=getattr(plant, "q_max", None),
+                              rms_window=rms_window, max_window=max_window)
+    return mp, tuple(slices)
+
+
+def accumulate(result, rms_window=None, max_window=None) -> mk.AccumulatedMetrics:
+    """The running figures of ``result`` over the windows (s, already cut at the horizon): the
+    engine's when it accumulated these windows, else one compiled pass over the stored rows."""
+    acc = result.accumulated
+    if acc is not None and acc.matches(rms_window, max_window):
+        return acc
+    result.require_rows(f"metrics over rms_window = {rms_window}, max_window = {max_window} "
+                        f"(the run accumulated {None if acc is None else acc.rms_window} and "
+                        f"{None if acc is None else acc.max_window})")
+    mp, names = metric_parameters(result, rms_window, max_window)
+    k = len(names)
+    norms = result.state_norms
+    if k and norms is not None:
+        norm_rows, xc = np.column_stack([norms[name] for name in names]), result.xc[:0]
+    else:
+        norm_rows, xc = np.empty((0, 0)), (result.require_states("the state norms") if k else result.xc)
+    out = mk.new_accumulator(mp)
+    mk.accumulate_rows(mp, out, result.t, result.q, result.q_ref, result.tau_cmd, result.tau, xc, norm_rows,
+                       np.empty(k))
+    return mk.AccumulatedMetrics(mp=mp, acc=out, rms_window=rms_window, max_window=max_window, names=names)
 
 
 def summary(result, *, rms_window=None, max_window=None, t_final=None) -> dict:
@@ -215,26 +277,44 @@ def summary(result, *, rms_window=None, max_window=None, t_final=None) -> dict:
     dict
         JSON-ready: no NaN (a figure that cannot be computed is None, with a warning saying
         why), and ``warnings``, a list of one-line strings (see :func:`run_warnings`).
+
+    Notes
+    -----
+    The figures come from the running figures the engine accumulated (``result.accumulated``)
+    when they are those of these windows, else from one compiled pass over the stored rows
+    (:func:`accumulate`); either way they equal the numpy functions of this module over the
+    logged samples.  A controller whose ``norm_<name>`` diagnostics are not block norms
+    (``norm_diagnostics`` False) has ``state_norm_max`` from its diagnostics.
     """
     warnings: list[str] = []
     horizon = float(result.t_stop if t_final is None else t_final)
     rms_window = _clip("rms_window", rms_window, horizon, warnings)
     max_window = _clip("max_window", max_window, horizon, warnings)
+    running = accumulate(result, rms_window, max_window)
+    a = mk.unpack(running.mp, running.acc)
+    n = result.n_dof
+    count = int(a["count"])
+    nan = np.full(n, np.nan)
 
-    def lst(a):
-        return [float(v) for v in np.asarray(a)]
+    def lst(v):
+        return [float(x) for x in np.asarray(v)]
 
-    def windowed(fn, window, key):
-        if window is not None:
-            held = int(result.window(*window).sum())
-            if held < 2:
-                why = f" (the run stopped at t = {result.t_stop:.6g} s)" if not result.ok else ""
-                warnings.append(f"{key}: null, its window [{window[0]:g}, {window[1]:g}] s holds {held} logged "
-                                f"sample{'s' * (held != 1)}{why}")
-                return [None] * result.n_dof
-        return lst(fn(result, window))
+    def over(total, held):
+        return total / held if held else nan
 
-    fraction, first = joint_limit_excursions(result)
+    def windowed(values, window, held, key):
+        if window is not None and held < 2:
+            why = f" (the run stopped at t = {result.t_stop:.6g} s)" if not result.ok else ""
+            warnings.append(f"{key}: null, its window [{window[0]:g}, {window[1]:g}] s holds {held} logged "
+                            f"sample{'s' * (held != 1)}{why}")
+            return [None] * n
+        return lst(values)
+
+    held_rms, held_max = int(a["count_rms"]), int(a["count_max"])
+    if count and getattr(result.controller, "norm_diagnostics", True):
+        norm_max = {name: float(v) for name, v in zip(running.names, a["norm_max"])}
+    else:
+        norm_max = state_norm_max(result) if count else {}
     figures = {
         "status": result.status,
         "message": result.message,
@@ -243,19 +323,26 @@ def summary(result, *, rms_window=None, max_window=None, t_final=None) -> dict:
         "control_period_s": result.control_period,
         "rms_window_s": None if rms_window is None else list(rms_window),
         "max_window_s": None if max_window is None else list(max_window),
-        "rms_error_rad": windowed(rms_error, rms_window, "rms_error_rad"),
-        "max_error_rad": windowed(max_error, max_window, "max_error_rad"),
-        "mean_error_rad": windowed(mean_error, rms_window, "mean_error_rad"),
-        "rms_error_full_rad": lst(rms_error(result)),
-        "ise_rad2s": lst(integrated_squared_error(result)),
-        "effort_nm2s": lst(effort(result)),
-        "peak_torque_nm": lst(peak_torque(result)),
-        "peak_torque_cmd_nm": lst(peak_torque(result, commanded=True)),
-        "saturation_fraction": lst(saturation_fraction(result)),
-        "q_limit_exceeded_fraction": lst(fraction),
-        "q_limit_first_exceed_s": first,
-        "state_norm_max": state_norm_max(result),
+        "rms_error_rad": windowed(np.sqrt(over(a["sum_e2_rms"], held_rms)), rms_window, held_rms, "rms_error_rad"),
+        "max_error_rad": windowed(a["max_abs_e"] if held_max else nan, max_window, held_max, "max_error_rad"),
+        "mean_error_rad": windowed(over(a["sum_e_rms"], held_rms), rms_window, held_rms, "mean_error_rad"),
+        "rms_error_full_rad": lst(np.sqrt(over(a["sum_e2"], count))),
+        "ise_rad2s": lst(a["ise"] if count else nan),
+        "effort_nm2s": lst(a["effort"] if count else nan),
+        "peak_torque_nm": lst(a["peak_tau"] if count else nan),
+        "peak_torque_cmd_nm": lst(a["peak_tau_cmd"] if count else nan),
+        "saturation_fraction": lst(over(a["n_saturated"], count)),
+        "q_limit_exceeded_fraction": lst(a["n_outside"] / count if count else np.zeros(n)),
+        "q_limit_first_exceed_s": [float(v) if v >= 0 else None for v in a["first_outside"]],
+        "state_norm_max": norm_max,
     }
     figures = {k: _finite_or_null(v, k, warnings) for k, v in figures.items()}
-    figures["warnings"] = warnings + run_warnings(result, figures)
+    ends = (a["e_first"], a["e_last"], a["t_last"]) if count >= 2 else None
+    figures["warnings"] = warnings + run_warnings(result, figures, ends=ends)
     return figures
+
+
+def needs_rows(controller) -> bool:
+    """Whether :func:`summary` needs a run's stored rows however it ran: for a controller whose
+    ``norm_<name>`` diagnostics are its own (``norm_diagnostics`` False)."""
+    return not getattr(type(controller), "norm_diagnostics", True)

@@ -53,6 +53,14 @@ class Controller(StrictModel):
     inline_kernel: ClassVar[bool] = True
     """Inline the law at each of the engine loop's four call sites (small laws: fastest), or
     compile it once and call it (large laws: the compilation takes a quarter of the time)."""
+    diagnostics_from_norms: ClassVar[bool] = False
+    """Whether :meth:`diagnostics` needs nothing of the states but their norms
+    (:meth:`norm_slices`) besides the arm's signals.  Runs of such a controller log the norms
+    and not the states unless asked (``log_states = "all"``); the others log every state."""
+    norm_diagnostics: ClassVar[bool] = True
+    """Whether the ``norm_<name>`` series of :meth:`diagnostics` are those of :meth:`norm_slices`,
+    in order: ``state_norm_max`` then comes from the engine's running maxima.  False for a
+    controller with norms of its own (a spectral norm): the metrics then need its logged states."""
 
     def n_states(self, arm) -> int:
         """Number of controller states (weights, estimates, identifier states)."""
@@ -70,14 +78,20 @@ class Controller(StrictModel):
         """Named parts of the controller state: name -> (slice into xc, shape)."""
         return {}
 
+    def norm_slices(self, arm) -> dict[str, slice]:
+        """The state norms a run logs, name -> the contiguous part of ``xc`` whose Euclidean norm
+        it is; by default one per :meth:`state_blocks` entry."""
+        return {name: sl for name, (sl, _) in self.state_blocks(arm).items()}
+
+    def default_log_states(self) -> str:
+        """What a run logs of the states unless told: ``"norms"`` (:attr:`diagnostics_from_norms`)
+        or ``"all"``."""
+        return "norms" if self.diagnostics_from_norms else "all"
+
     def diagnostics(self, result) -> dict[str, np.ndarray]:
-        """Derived time series for a finished run (Lyapunov function, weight norms, ...)."""
-        out = {}
-        xc = result.xc
-        for name, (sl, shape) in self.state_blocks(result.plant).items():
-            block = xc[:, sl]
-            out[f"norm_{name}"] = np.linalg.norm(block, axis=1)
-        return out
+        """Derived time series for a finished run (Lyapunov function, weight norms, ...); here
+        ``norm_<name>`` for each of :meth:`norm_slices`."""
+        return {f"norm_{name}": series for name, series in result.norm_series().items()}
 
 
 def controller_from_dict(data: dict) -> Controller:

@@ -243,7 +243,7 @@ class FATAdaptive(Controller):
 
     def diagnostics(self, result) -> dict[str, np.ndarray]:
         out = super().diagnostics(result)
-        est = self.estimates(result.plant, result.t, result.xc)
+        est = self.estimates(result.plant, result.t, result.require_states("the FAT estimates M_hat, C_hat, G_hat"))
         for i in range(N):
             for j in range(N):
                 out[f"M_hat_{i + 1}{j + 1}"] = est["M_hat"][:, i, j]

@@ -27,7 +27,7 @@ import numpy as np
 from neuroarm._jit import step_kernel
 from neuroarm.approximators.fourier import fourier_term
 from neuroarm.config import per_joint
-from neuroarm.controllers.base import register_controller
+from neuroarm.controllers.base import Controller, register_controller
 from neuroarm.controllers.fat import FATAdaptive
 from neuroarm.errors import ConfigError
 from neuroarm.layout import Layout
@@ -154,9 +154,8 @@ class FATSerial(FATAdaptive):
         return out
 
     def diagnostics(self, result) -> dict[str, np.ndarray]:
-        out = {f"norm_{name}": np.linalg.norm(result.xc[:, sl], axis=1)
-               for name, (sl, _) in self.state_blocks(result.plant).items()}
-        est = self.estimates(result.plant, result.t, result.xc)
+        out = Controller.diagnostics(self, result)  # the norms; the estimates differ from the two-link FAT's
+        est = self.estimates(result.plant, result.t, result.require_states("the FAT estimates M_hat, G_hat"))
         n = result.plant.n_dof
         for i in range(n):
             for j in range(n):

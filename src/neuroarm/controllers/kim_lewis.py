@@ -329,6 +329,7 @@ class CMACController(_HJBWeights):
                                                   "cost_rate": "w"}
     kernel = cmac_step
     inline_kernel = False  # 81 cells: a call per stage is nothing next to the work, and compiles 4x faster
+    diagnostics_from_norms = True  # L needs sum(W^2) = |W|^2, W the whole state
     cmac: CMAC = Field(default_factory=CMAC)
     inputs: list[Literal["q", "qd", "e", "de", "q_d", "qd_d", "qdd_d"]] = ["q", "qd"]
     gamma: float = Field(default=8000.0, ge=0)
@@ -366,12 +367,13 @@ class CMACController(_HJBWeights):
 
     def weights(self, result) -> np.ndarray:
         """``W_hat(t)``, shape (N, N_A, 2)."""
-        return result.xc.reshape(len(result.t), self.cmac.n_cells, result.plant.n_dof)
+        xc = result.require_states("the CMAC weights W(t)")
+        return xc.reshape(len(result.t), self.cmac.n_cells, result.plant.n_dof)
 
     def diagnostics(self, result) -> dict[str, np.ndarray]:
         out = super().diagnostics(result)
         V, cost_rate, d = self._z_weights(result)
-        wsq = np.sum(result.xc ** 2, axis=1)
+        wsq = out["norm_W"] ** 2  # W is the whole controller state
         L = V + (0.5 * wsq / self.gamma if self.gamma > 0 else 0.0)
         out.update({"lyapunov_L": L, "lyapunov_V": V, "cost_rate": cost_rate})
         return out

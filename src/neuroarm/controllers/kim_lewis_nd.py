@@ -294,6 +294,7 @@ class CMACSerial(_HJBWeights):
     diagnostic_units: ClassVar[dict[str, str]] = {"norm_W": "nm", "lyapunov_L": "j", "lyapunov_V": "j",
                                                   "cost_rate": "w"}
     inline_kernel = False
+    diagnostics_from_norms = True  # L needs sum(W^2) = |W|^2, W the whole state
     grouping: Literal["per_joint", "full"] = "per_joint"
     cmac: CMAC | list[CMAC] | None = None
     inputs: list[Literal["q", "qd", "e", "de", "q_d", "qd_d", "qdd_d"]] = ["q", "qd"]
@@ -368,7 +369,7 @@ class CMACSerial(_HJBWeights):
     def diagnostics(self, result) -> dict[str, np.ndarray]:
         out = super().diagnostics(result)
         V, cost_rate, _, _ = _lyapunov(self, result)
-        wsq = np.sum(result.xc ** 2, axis=1)
+        wsq = out["norm_W"] ** 2  # W is the whole controller state
         out.update({"lyapunov_L": V + (0.5 * wsq / self.gamma if self.gamma > 0 else 0.0), "lyapunov_V": V,
                     "cost_rate": cost_rate})
         return out

@@ -160,6 +160,7 @@ class LewisNN(Controller):
     diagnostic_units: ClassVar[dict[str, str]] = {"norm_W": "nm", "norm_V": "mixed", "norm_Z": "mixed"}
     kernel = lewis_nn_step
     inline_kernel = False  # a large law: called, not inlined four times (same numbers, same speed)
+    diagnostics_from_norms = True
     variant: Literal["a", "b"] = "b"
     n_hidden: int = Field(default=10, ge=1)
     lam: float | Vector = 20.0
@@ -209,7 +210,7 @@ class LewisNN(Controller):
         return {"W": (slice(0, nw), (self.n_hidden, N)),
                 "V": (slice(nw, nw + N_IN * self.n_hidden), (N_IN, self.n_hidden))}
 
-    def diagnostics(self, result) -> dict[str, np.ndarray]:
-        out = super().diagnostics(result)
-        out["norm_Z"] = np.hypot(out["norm_W"], out["norm_V"])
-        return out
+    def norm_slices(self, arm) -> dict[str, slice]:
+        """``W``, ``V`` and ``Z = [W; V]`` (the two blocks are adjacent in ``xc``)."""
+        blocks = self.state_blocks(arm)
+        return {"W": blocks["W"][0], "V": blocks["V"][0], "Z": slice(blocks["W"][0].start, blocks["V"][0].stop)}

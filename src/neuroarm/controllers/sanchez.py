@@ -346,6 +346,7 @@ class SanchezHORNN(Controller):
                                                   "norm_x": "mixed"}
     kernel = sanchez_step
     inline_kernel = False  # a large law: called, not inlined four times (same numbers, same speed)
+    norm_diagnostics = False  # norm_W is the norm c(W) uses (spectral by default), not a block norm
     network: HORNN = Field(default_factory=default_network)
     mu: float = Field(default=85.0, gt=0)
     beta: float = Field(default=1.0, gt=0)
@@ -412,7 +413,7 @@ class SanchezHORNN(Controller):
 
     def weights(self, result) -> np.ndarray:
         """W(t), (N, 4, 4)."""
-        return result.xc[:, N_X:].reshape(-1, N_X, N_L)
+        return result.require_states("the network weights W(t)")[:, N_X:].reshape(-1, N_X, N_L)
 
     def diagnostics(self, result) -> dict[str, np.ndarray]:
         """``norm_W`` (the norm used in c), ``c_W``, ``V_e = e^T e / 2``, ``l_cost`` (P-29) and
@@ -432,7 +433,7 @@ class SanchezHORNN(Controller):
         pe = e @ net.projector().T
         lcost = -2.0 * self.beta * lf + self.beta * self.mu * c * np.einsum("ni,ni->n", e, pe)
         return {"norm_W": nW, "c_W": c, "V_e": 0.5 * np.einsum("ni,ni->n", e, e), "l_cost": lcost,
-                "norm_x": np.linalg.norm(result.xc[:, :N_X], axis=1)}
+                "norm_x": np.linalg.norm(result.require_states("the network state norm")[:, :N_X], axis=1)}
 
 
 # ---------------------------------------------------------------------- the ideal world (spec section 12)

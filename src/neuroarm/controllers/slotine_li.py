@@ -158,7 +158,7 @@ class SlotineLi(Controller):
         e = -result.error
         s = -result.error_rate + e * lam
         M = np.array([result.plant.mass_matrix(q) for q in result.q])
-        a_err = result.xc - true_parameters(result.plant)
+        a_err = result.require_states("the Lyapunov function V") - true_parameters(result.plant)
         inv = np.divide(1.0, gamma, out=np.zeros_like(gamma), where=gamma > 0)
         return 0.5 * np.einsum("ti,tij,tj->t", s, M, s) + 0.5 * np.einsum("tk,k,tk->t", a_err, inv, a_err)
 

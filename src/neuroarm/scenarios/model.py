@@ -114,10 +114,13 @@ class SimSection(StrictModel):
         Initial joint angles (rad) and velocities (rad/s); default the reference at t = 0.
     bound : float
         A run whose state leaves ``|x| <= bound`` stops with status diverged.
+    log_states : {"norms", "all"}, optional
+        Log the norm of each part of the controller state, or every state; default the
+        controller's choice (norms where its diagnostics need no more: the CMAC, the Lewis NN).
     """
 
     units: ClassVar[dict[str, str]] = {"t_final": "s", "dt": "s", "method": "-", "control_period": "s",
-        "save_every": "-", "q0": "rad", "qd0": "rad/s", "bound": "state units"}
+        "save_every": "-", "q0": "rad", "qd0": "rad/s", "bound": "state units", "log_states": "-"}
 
     t_final: float = Field(gt=0, description="s")
     dt: float = Field(gt=0, description="s")
@@ -127,6 +130,7 @@ class SimSection(StrictModel):
     q0: Vector | None = None
     qd0: Vector | None = None
     bound: float = Field(default=1e6, gt=0)
+    log_states: Literal["norms", "all"] | None = None
 
 
 class MetricsSection(StrictModel):

@@ -38,9 +38,12 @@ def _check_windows(scenario: LoadedScenario) -> None:
 
 def _check_log_size(scenario: LoadedScenario, problem) -> None:
     """Refuse, before allocating, a log that would not fit: name its size and the fix."""
+    if not problem.keep_logs:
+        return
     n, nx = problem.n, problem.nx
     rows = problem.n_steps // problem.save_every + 2
-    size = rows * (1 + nx + 6 * n) * 8
+    states = nx if problem.log_states == "all" else 2 * n
+    size = rows * (1 + states + 6 * n + len(problem.norm_names)) * 8
     if size > MAX_LOG_BYTES:
         every = int(np.ceil(size / MAX_LOG_BYTES * problem.save_every))
         raise scenario.locate(ConfigError(
@@ -49,8 +52,17 @@ def _check_log_size(scenario: LoadedScenario, problem) -> None:
             f"sim.save_every = {every} or more, or shorten sim.t_final"))
 
 
-def run_scenario(scenario: LoadedScenario, *, engine: str = "compiled"):
+def run_scenario(scenario: LoadedScenario, *, engine: str = "compiled", keep_logs: bool = True):
     """Simulate a scenario.
+
+    Parameters
+    ----------
+    scenario : LoadedScenario
+    engine : {"compiled", "python"}
+    keep_logs : bool
+        False: the result keeps no row (``SimResult.rows_kept`` False: status, stop time and
+        state, configurations and the accumulated metrics; no log is allocated where the
+        metrics do not need one), and ``metrics`` are those of the logged run bit for bit.
 
     Returns
     -------
@@ -66,17 +78,21 @@ def run_scenario(scenario: LoadedScenario, *, engine: str = "compiled"):
         ``dt``, an initial state of the wrong length, an unreachable reference, a metric window
         the horizon does not reach, a log too large to allocate), naming the file and line.
     """
-    from neuroarm.sim.simulate import prepare, run
+    from neuroarm.sim.simulate import STIFF_METHODS, prepare, run
 
     cfg = scenario.config
     s = cfg.sim
     start = time.perf_counter()
     _check_windows(scenario)
+    # the stiff solvers and a controller with norms of its own need the rows for the metrics
+    rows = keep_logs or s.method in STIFF_METHODS or m.needs_rows(scenario.controller)
     try:
         problem = prepare(scenario.plant, scenario.controller, scenario.reference, t_final=s.t_final, dt=s.dt,
                           q0=s.q0, qd0=s.qd0, method=s.method, control_period=s.control_period,
                           save_every=s.save_every, disturbance=cfg.disturbance, changes=cfg.plant.changes,
-                          bound=s.bound, engine=engine)
+                          bound=s.bound, engine=engine, log_states=s.log_states, keep_logs=rows,
+                          metric_windows={"rms_window": cfg.metrics.rms_window,
+                                          "max_window": cfg.metrics.max_window})
     except KinematicsError as err:  # the reference asks for what the arm cannot reach
         raise scenario.locate(ConfigError(f"reference: {err}")) from None
     except NeuroarmError as err:
@@ -86,6 +102,8 @@ def run_scenario(scenario: LoadedScenario, *, engine: str = "compiled"):
     metrics = {"scenario": cfg.id,
                **m.summary(result, rms_window=cfg.metrics.rms_window, max_window=cfg.metrics.max_window,
                            t_final=s.t_final)}
+    if not keep_logs and result.rows_kept:
+        result = result.without_rows()
     metrics["wall_time_s"] = time.perf_counter() - start
     return result, metrics
 

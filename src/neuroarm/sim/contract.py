@@ -129,7 +129,7 @@ def check_first_run(problem, compiled) -> None:
         out = dict(t=np.zeros(m), x=np.zeros((m, p.nx)), ref=np.zeros((m, 3 * p.n)), tau_cmd=np.zeros((m, p.n)),
                    tau=np.zeros((m, p.n)), tau_d=np.zeros((m, p.n)))
         x_stop = np.empty(p.nx)
-        work = np.empty(eng.work_size(p.pp.size, p.nx, p.n))
+        work = np.empty(eng.work_size(p.pp.size, p.nx, p.n, 0))
         if name == "python":
             ref0 = np.empty(3 * p.n)
             eng_mod.uncompiled(reference_eval)(p.rp, 0.0, ref0)
@@ -138,7 +138,8 @@ def check_first_run(problem, compiled) -> None:
             status, n_log, _ = eng.run_single(p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, steps, 1,
                                               p.control_every, METHODS.get(p.method, 0), p.bound,
                                               out["t"], out["x"], out["ref"], out["tau_cmd"], out["tau"],
-                                              out["tau_d"], x_stop, work)
+                                              out["tau_d"], np.zeros((m, 0)), 1, np.zeros(0), np.zeros(0),
+                                              x_stop, work)
         except Exception as err:
             raise KernelContractError(f"the uncompiled engine failed on the first {steps} steps of {p.label}: "
                                       f"{type(err).__name__}: {err}") from None

@@ -32,6 +32,7 @@ import numpy as np
 from neuroarm.disturbances import disturbance_eval
 from neuroarm.errors import ConfigError
 from neuroarm.references.kernels import reference_eval
+from neuroarm.sim.metric_kernels import block_norms, metrics_sample
 
 log = logging.getLogger("neuroarm.engine")
 
@@ -189,8 +190,9 @@ def engine_path(plant_kernel, controller_kernel, n_dof: int, inline: bool = True
     """The generated module of this binding in the cache directory."""
     pm, pn = _import_name(plant_kernel, "plant")
     cm, cn = _import_name(controller_kernel, "controller")
+    called = (reference_eval, disturbance_eval, block_norms, metrics_sample)
     tag = (f"{_slug(cm, cn)}_{_slug(pm, pn)}_n{int(n_dof)}{'' if inline else '_called'}_"
-           f"{kernel_hash(plant_kernel, controller_kernel, reference_eval, disturbance_eval)}")
+           f"{kernel_hash(plant_kernel, controller_kernel, *called)}")
     return cache_dir() / "engines" / f"loop_{tag}.py"
 
 
@@ -225,6 +227,7 @@ def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str 
             "import math\nimport numpy as np\nfrom numba import njit, prange\n"
             "from neuroarm.references.kernels import reference_eval\n"
             "from neuroarm.disturbances import disturbance_eval\n"
+            "from neuroarm.sim.metric_kernels import block_norms, metrics_sample\n"
             f"from {pm} import {pn} as plant_state_derivative\n"
             f"N_DOF = {int(n_dof)}\n"
             "_jit_nrt_free = njit(cache=True, _nrt=False)\n"
@@ -260,6 +263,7 @@ def python_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str | 
         "math": math, "np": np, "prange": range, "_jit_nrt_free": lambda f: f, "_jit_parallel": lambda f: f,
         "plant_state_derivative": top(plant_kernel), "reference_eval": top(reference_eval),
         "disturbance_eval": top(disturbance_eval), "controller_step": top(controller_kernel),
+        "block_norms": top(block_norms), "metrics_sample": top(metrics_sample),
         "N_DOF": int(n_dof),
     }
     exec(compile(_body(), str(_LOOP), "exec"), ns)

@@ -25,6 +25,7 @@ from numba import njit, prange
 
 from neuroarm.disturbances import disturbance_eval
 from neuroarm.references.kernels import reference_eval
+from neuroarm.sim.metric_kernels import block_norms, metrics_sample
 
 plant_state_derivative = None  # bound by neuroarm.sim.engine
 controller_step = None  # bound by neuroarm.sim.engine
@@ -40,15 +41,17 @@ STATUS_BOUND = 2
 
 
 @_jit_nrt_free
-def work_size(n_params, nx, n):
+def work_size(n_params, nx, n, n_norms):
     """Length of the scratch vector ``run_single`` works in: plant parameters, the state, the
-    RK4 stage state and four slopes (nx each), the reference (3 n) and four torques (n each)."""
-    return n_params + 6 * nx + 7 * n
+    RK4 stage state and four slopes (nx each), the reference (3 n), four torques (n each) and
+    the state norms of a sample (n_norms)."""
+    return n_params + 6 * nx + 7 * n + n_norms
 
 
 @_jit_nrt_free
 def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, control_every,
-               method, bound, t_log, x_log, ref_log, taucmd_log, tau_log, taud_log, x_stop, work):
+               method, bound, t_log, x_log, ref_log, taucmd_log, tau_log, taud_log, norm_log, store, mp, acc,
+               x_stop, work):
     """Integrate ``n_steps`` fixed steps of ``dt`` s from ``x0``.
 
     Parameters
@@ -62,10 +65,16 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         sampled control with period m dt: torque held, controller state advanced by Euler.
     method : 0 classical RK4, 1 explicit Euler.
     bound : largest allowed |x_i|; beyond it the run stops with status 2.
-    t_log, x_log, ref_log, taucmd_log, tau_log, taud_log : preallocated logs, one row every
-        ``save_every`` steps plus the final one (when there is room).
+    t_log, x_log, ref_log, taucmd_log, tau_log, taud_log, norm_log : preallocated logs, one row
+        every ``save_every`` steps plus the final one (when there is room); ``x_log`` keeps the
+        first ``x_log.shape[1]`` state entries (2 n: the arm's, nx: every state), ``norm_log``
+        (rows, K) the state norms of ``mp``.
+    store : 1 to write the logs, 0 to write none (they may then have no rows).
+    mp, acc : metric parameters and running figures (:mod:`neuroarm.sim.metric_kernels`): at
+        every logged sample, stored or not, the state norms and ``metrics_sample``; an empty
+        ``mp`` takes neither.
     x_stop : (2 n + n_xc,) receives the state at which the run ended (the offending one on divergence).
-    work : (work_size(P, nx, n),) scratch space; its contents on entry do not matter.
+    work : (work_size(P, nx, n, K),) scratch space; its contents on entry do not matter.
 
     Returns
     -------
@@ -97,6 +106,9 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     tau = work[o + 4 * n:o + 5 * n]
     taud = work[o + 5 * n:o + 6 * n]
     tau_net = work[o + 6 * n:o + 7 * n]
+    metrics = mp.shape[0] > 0
+    n_norms = int(mp[1]) if metrics else 0
+    norms = work[o + 7 * n:o + 7 * n + n_norms]
     for i in range(npp):
         pp[i] = pp0[i]
     for i in range(nx):
@@ -144,17 +156,23 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         if not carried:
             disturbance_eval(dp, t, taud)
         if log:
-            if final and t_log.shape[0] <= n_log:
+            if store and final and t_log.shape[0] <= n_log:
                 break
-            t_log[n_log] = t
-            for i in range(nx):
-                x_log[n_log, i] = x[i]
-            for i in range(3 * n):
-                ref_log[n_log, i] = ref[i]
-            for i in range(n):
-                taucmd_log[n_log, i] = tau_cmd[i]
-                tau_log[n_log, i] = tau[i]
-                taud_log[n_log, i] = taud[i]
+            if metrics:
+                block_norms(mp, x, na, norms)
+                metrics_sample(mp, acc, t, x, ref, tau_cmd, tau, norms)
+            if store:
+                t_log[n_log] = t
+                for i in range(x_log.shape[1]):
+                    x_log[n_log, i] = x[i]
+                for i in range(3 * n):
+                    ref_log[n_log, i] = ref[i]
+                for i in range(n):
+                    taucmd_log[n_log, i] = tau_cmd[i]
+                    tau_log[n_log, i] = tau[i]
+                    taud_log[n_log, i] = taud[i]
+                for i in range(norm_log.shape[1]):
+                    norm_log[n_log, i] = norms[i]
             n_log += 1
         if final:
             break
@@ -241,18 +259,21 @@ def run_batch(pp_batch, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, control_
     """Run one simulation per row of ``pp_batch`` (B, P) on all cores; final states into ``x_final`` (B, nx)."""
     n = N_DOF
     nx = x0.shape[0]
-    n_work = work_size(pp_batch.shape[1], nx, n)
+    n_work = work_size(pp_batch.shape[1], nx, n, 0)
     for b in prange(pp_batch.shape[0]):
         work = np.empty(n_work)
-        t_log = np.empty(1)
-        x_log = np.empty((1, nx))
-        ref_log = np.empty((1, 3 * n))
-        u1 = np.empty((1, n))
-        u2 = np.empty((1, n))
-        u3 = np.empty((1, n))
+        t_log = np.empty(0)
+        x_log = np.empty((0, nx))
+        ref_log = np.empty((0, 3 * n))
+        u1 = np.empty((0, n))
+        u2 = np.empty((0, n))
+        u3 = np.empty((0, n))
+        norm_log = np.empty((0, 0))
+        no_metrics = np.empty(0)
         xs = np.empty(nx)
         st, n_log, kk = run_single(pp_batch[b], schedule, rp, dp, cp, x0, tau_max, dt, n_steps, n_steps + 1,
-                                   control_every, method, bound, t_log, x_log, ref_log, u1, u2, u3, xs, work)
+                                   control_every, method, bound, t_log, x_log, ref_log, u1, u2, u3, norm_log, 0,
+                                   no_metrics, no_metrics, xs, work)
         for i in range(nx):
             x_final[b, i] = xs[i]
         status[b] = st

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,8 @@ class SimResult:
     tau_cmd : (N, n) N m, the control law's output
     tau : (N, n) N m, the torque applied after the actuator limit
     tau_d : (N, n) N m, the load disturbance acting on the arm
-    xc : (N, n_xc) controller state (weights, estimates)
+    xc : (N, n_xc) controller state (weights, estimates); (N, 0) when the run logged only the
+        state norms (``states_logged`` False: use :meth:`require_states`, which says so)
     status : "ok" or "diverged"
     message : why the run stopped early, empty when ok
     t_stop : time the run reached, s
@@ -40,6 +41,20 @@ class SimResult:
     plant, controller, reference : the configurations that produced the run (None when loaded
         from a file without them)
     meta : free-form facts (scenario id, engine, wall time)
+    state_norms : dict of str to (N,), or None
+        The Euclidean norm of each range of :meth:`Controller.norm_slices` at every sample, as
+        the engine logged it (None: not logged; :meth:`norm_series` then takes them from ``xc``).
+    states_logged : bool
+        Whether ``xc`` holds the controller states (``log_states = "all"``, or a controller
+        without states).
+    rows_kept : bool
+        False for a run made with ``keep_logs=False``: no row is kept (every logged array has
+        0 rows), only the status, the stop time and state, the configurations, ``meta`` and
+        ``accumulated``, from which :func:`neuroarm.metrics.summary` gives the figures of the
+        logged run bit for bit.
+    accumulated : AccumulatedMetrics, optional
+        The metric figures the engine accumulated over the logged samples, and their windows
+        (:mod:`neuroarm.sim.metric_kernels`).
     """
 
     t: np.ndarray
@@ -62,12 +77,52 @@ class SimResult:
     controller: Any = None
     reference: Any = None
     meta: dict = field(default_factory=dict)
+    state_norms: dict | None = None
+    states_logged: bool = True
+    rows_kept: bool = True
+    accumulated: Any = None
 
     _ARRAYS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau", "tau_d", "xc", "x_stop")
+    _ROWS = ("t", "q", "qd", "q_ref", "qd_ref", "qdd_ref", "tau_cmd", "tau", "tau_d", "xc")
 
     def __post_init__(self):
         for name in self._ARRAYS:
             object.__setattr__(self, name, _readonly(getattr(self, name)))
+        if self.state_norms is not None:
+            object.__setattr__(self, "state_norms", {k: _readonly(v) for k, v in self.state_norms.items()})
+
+    # ------------------------------------------------------------------ what was logged
+    def require_rows(self, what: str) -> None:
+        """Raise :class:`ConfigError` naming ``what`` when the run kept no rows (``keep_logs=False``)."""
+        if not self.rows_kept:
+            raise ConfigError(f"{what} needs the logged samples, and this result kept none (a run with "
+                              "keep_logs=False); rerun it with keep_logs=True")
+
+    def require_states(self, what: str) -> np.ndarray:
+        """``xc``, or :class:`ConfigError` naming ``what`` when the run logged only the state norms."""
+        self.require_rows(what)
+        if not self.states_logged:
+            raise ConfigError(f"{what} needs the controller states, and this run logged only their norms "
+                              '(log_states = "norms"): run it with log_states = "all" (scenario key '
+                              'sim.log_states = "all")')
+        return self.xc
+
+    def norm_series(self) -> dict[str, np.ndarray]:
+        """The Euclidean norm of each range of the controller's :meth:`~Controller.norm_slices`,
+        name -> (N,): as logged, or from ``xc`` when the norms were not logged."""
+        if self.state_norms is not None:
+            return dict(self.state_norms)
+        if self.controller is None or self.plant is None:
+            return {}
+        slices = self.controller.norm_slices(self.plant)
+        xc = self.require_states("the state norms") if slices else self.xc
+        return {name: np.linalg.norm(xc[:, sl], axis=1) for name, sl in slices.items()}
+
+    def without_rows(self) -> "SimResult":
+        """This result with no row kept (see ``rows_kept``)."""
+        empty = {name: getattr(self, name)[:0] for name in self._ROWS}
+        norms = None if self.state_norms is None else {k: v[:0] for k, v in self.state_norms.items()}
+        return replace(self, **empty, state_norms=norms, rows_kept=False)
 
     # ------------------------------------------------------------------ derived signals
     @property
@@ -97,6 +152,7 @@ class SimResult:
         """The controller's derived time series (see :meth:`Controller.diagnostics`)."""
         if self.controller is None or self.plant is None:
             return {}
+        self.require_rows("the controller's diagnostics")
         return self.controller.diagnostics(self)
 
     # ------------------------------------------------------------------ files
@@ -113,6 +169,7 @@ class SimResult:
 
     def csv_columns(self) -> list[tuple[str, np.ndarray]]:
         """Named columns of ``trajectory.csv`` (units in the names)."""
+        self.require_rows("a trajectory")
         n = self.n_dof
         cols: list[tuple[str, np.ndarray]] = [("t_s", self.t)]
         groups = [("q{}_rad", self.q), ("qd{}_rad_s", self.qd), ("q{}_ref_rad", self.q_ref),
@@ -159,9 +216,18 @@ class SimResult:
     def save(self, path) -> None:
         """Save to a ``.npz`` file; :meth:`load` restores it (configurations as JSON)."""
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        norms = self.state_norms or {}
+        arrays.update({f"state_norm_{i}": v for i, v in enumerate(norms.values())})
+        acc = self.accumulated
+        if acc is not None:
+            arrays.update(accumulated_mp=acc.mp, accumulated_acc=acc.acc)
         info = {
             "status": self.status, "message": self.message, "t_stop": self.t_stop, "dt": self.dt,
             "control_period": self.control_period, "meta": self.meta,
+            "state_norms": None if self.state_norms is None else list(norms), "states_logged": self.states_logged,
+            "rows_kept": self.rows_kept,
+            "accumulated": None if acc is None else {"rms_window": acc.rms_window, "max_window": acc.max_window,
+                                                     "names": list(acc.names)},
             "plant": None if self.plant is None else self.plant.model_dump(mode="json", by_alias=True),
             "controller": None if self.controller is None else self.controller.model_dump(mode="json"),
             "reference": None if self.reference is None else self.reference.model_dump(mode="json"),
@@ -175,11 +241,20 @@ class SimResult:
         from neuroarm.plants import TwoLinkArm
         from neuroarm.references import reference_from_dict
 
+        from neuroarm.sim.metric_kernels import AccumulatedMetrics
+
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {name: z[name] for name in cls._ARRAYS}
                 info = json.loads(str(z["info"]))
+                names = info.get("state_norms")
+                norms = None if names is None else {k: z[f"state_norm_{i}"] for i, k in enumerate(names)}
+                acc = info.get("accumulated")
+                if acc is not None:
+                    acc = AccumulatedMetrics(mp=z["accumulated_mp"], acc=z["accumulated_acc"],
+                                             rms_window=_window(acc["rms_window"]),
+                                             max_window=_window(acc["max_window"]), names=tuple(acc["names"]))
         except (OSError, KeyError, ValueError) as err:
             raise ConfigError(f"{path}: not a neuroarm result file ({err})") from None
         plant = None if info["plant"] is None else TwoLinkArm.model_validate(info["plant"])
@@ -187,7 +262,13 @@ class SimResult:
         reference = None if info["reference"] is None else reference_from_dict(info["reference"])
         return cls(**arrays, status=info["status"], message=info["message"], t_stop=info["t_stop"],
                    dt=info["dt"], control_period=info["control_period"], plant=plant, controller=controller,
-                   reference=reference, meta=info["meta"])
+                   reference=reference, meta=info["meta"], state_norms=norms,
+                   states_logged=info.get("states_logged", True), rows_kept=info.get("rows_kept", True),
+                   accumulated=acc)
+
+
+def _window(w):
+    return None if w is None else (float(w[0]), float(w[1]))
 
 
 TRAJECTORY_FILES = ("trajectory.csv", "trajectory.csv.gz", "trajectory.parquet")

@@ -10,9 +10,11 @@ import numpy as np
 from neuroarm.disturbances import TERM_WIDTH, disturbance_parameters, schedule_parameters
 from neuroarm.errors import ConfigError
 from neuroarm.sim import engine
+from neuroarm.sim import metric_kernels as mk
 from neuroarm.sim.result import SimResult
 
 METHODS = {"rk4": 0, "euler": 1}
+LOG_STATES = ("norms", "all")
 STIFF_METHODS = ("lsoda", "radau", "bdf")  # scipy reference integrators, see neuroarm.sim.stiff
 
 
@@ -44,7 +46,8 @@ class Problem:
     """
 
     def __init__(self, plant, controller, reference, *, t_final, dt, q0, qd0, xc0, method, control_period,
-                 save_every, disturbance, changes, bound, engine_kind):
+                 save_every, disturbance, changes, bound, engine_kind, metric_windows=None, log_states=None,
+                 keep_logs=True):
         t_final, dt, bound = _number(t_final, "sim.t_final"), _number(dt, "sim.dt"), _number(bound, "sim.bound")
         if control_period is not None:
             control_period = _number(control_period, "sim.control_period")
@@ -102,6 +105,39 @@ class Problem:
             raise ConfigError(f"controller initial state must have {n_xc} entries; got shape {xc.shape}")
         self.x0 = np.concatenate([q0, qd0, xc]).astype(np.float64)
         self.nx = self.x0.size
+        self._metric_setup(metric_windows, log_states, keep_logs, float(t_final))
+
+    def _metric_setup(self, metric_windows, log_states, keep_logs, horizon) -> None:
+        """What the engine logs and the windows of the metrics it accumulates (cut at the horizon
+        as :func:`neuroarm.metrics.summary` cuts them)."""
+        from neuroarm.metrics import clip_window
+
+        if log_states is None:
+            log_states = self.controller.default_log_states()
+        if log_states not in LOG_STATES:
+            raise ConfigError(f"sim.log_states must be one of {', '.join(LOG_STATES)}; got {log_states!r}")
+        self.log_states = log_states
+        self.keep_logs = bool(keep_logs)
+        windows = dict(metric_windows or {})
+        unknown = sorted(set(windows) - {"rms_window", "max_window"})
+        if unknown:
+            raise ConfigError(f"metric_windows: unknown window {unknown[0]!r}; the windows are rms_window and "
+                              "max_window")
+        self.metric_windows = {}
+        for name in ("rms_window", "max_window"):
+            w = windows.get(name)
+            if w is not None:
+                if not isinstance(w, (list, tuple, np.ndarray)) or len(w) != 2:
+                    raise ConfigError(f"metrics.{name} must be [t0, t1] in s; got {w!r}")
+                w = (_number(w[0], f"metrics.{name}"), _number(w[1], f"metrics.{name}"))
+            self.metric_windows[name] = clip_window(w, horizon)[0]
+        slices = self.controller.norm_slices(self.plant)
+        n_xc = self.nx - 2 * self.n
+        self.norm_names = tuple(slices)
+        ranges = [sl.indices(n_xc)[:2] for sl in slices.values()]
+        self.mp = mk.metric_parameters(self.n, ranges, torque_limit=self.tau_max,
+                                       q_min=getattr(self.plant, "q_min", None),
+                                       q_max=getattr(self.plant, "q_max", None), **self.metric_windows)
 
     @property
     def label(self) -> str:
@@ -125,11 +161,13 @@ class Problem:
 def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
             method: Literal["rk4", "euler", "lsoda", "radau", "bdf"] = "rk4", control_period: float | None = None,
             save_every: int = 1, disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
-            engine: Literal["compiled", "python"] = "compiled") -> Problem:
+            engine: Literal["compiled", "python"] = "compiled", metric_windows: dict | None = None,
+            log_states: Literal["norms", "all"] | None = None, keep_logs: bool = True) -> Problem:
     """Validate and pack a simulation without running it (see :func:`simulate` for the arguments)."""
     return Problem(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0, method=method,
                    control_period=control_period, save_every=save_every, disturbance=disturbance,
-                   changes=changes, bound=bound, engine_kind=engine)
+                   changes=changes, bound=bound, engine_kind=engine, metric_windows=metric_windows,
+                   log_states=log_states, keep_logs=keep_logs)
 
 
 def run(problem: Problem, meta: dict | None = None) -> SimResult:
@@ -140,18 +178,21 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
 
         return run_stiff(p, p.method, meta=meta)
     n, nx = p.n, p.nx
-    n_log = p.n_steps // p.save_every + 2
-    logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx)), ref=np.empty((n_log, 3 * n)),
-                tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)), tau_d=np.empty((n_log, n)))
+    n_log = p.n_steps // p.save_every + 2 if p.keep_logs else 0
+    n_norms = len(p.norm_names)
+    logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx if p.log_states == "all" else 2 * n)),
+                ref=np.empty((n_log, 3 * n)), tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)),
+                tau_d=np.empty((n_log, n)), norms=np.empty((n_log, n_norms)))
+    acc = mk.new_accumulator(p.mp)
     x_stop = np.empty(nx)
     eng = p.engine()
     _check_new_engine(p, eng)
-    work = np.empty(eng.work_size(p.pp.size, nx, n))
+    work = np.empty(eng.work_size(p.pp.size, nx, n, n_norms))
     start = time.perf_counter()
     status, n_saved, steps = eng.run_single(
         p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps, p.save_every, p.control_every,
         METHODS[p.method], p.bound, logs["t"], logs["x"], logs["ref"], logs["tau_cmd"], logs["tau"],
-        logs["tau_d"], x_stop, work)
+        logs["tau_d"], logs["norms"], int(p.keep_logs), p.mp, acc, x_stop, work)
     wall = time.perf_counter() - start
     t_stop = steps * p.dt
     if status == 0:
@@ -164,16 +205,19 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
         else:
             worst = int(np.argmax(np.abs(x_stop)))
             what = f"state entry {worst} reached {x_stop[worst]:.3g}, beyond the bound {p.bound:g} (sim.bound)"
-        message = (f"diverged at t = {t_stop:.6g} s: {what}; "
-                   f"the result keeps the {int(n_saved)} samples before it")
-    k = int(n_saved)
+        message = f"diverged at t = {t_stop:.6g} s: {what}; the run logged the {int(n_saved)} samples before it"
+    k = int(n_saved) if p.keep_logs else 0
     x = logs["x"][:k]
     info = {"engine": p.engine_kind, "method": p.method, "run_wall_time_s": wall, **(meta or {})}
+    accumulated = mk.AccumulatedMetrics(mp=p.mp, acc=acc, names=p.norm_names, **p.metric_windows)
     return SimResult(t=logs["t"][:k], q=x[:, :n], qd=x[:, n:2 * n], q_ref=logs["ref"][:k, :n],
                      qd_ref=logs["ref"][:k, n:2 * n], qdd_ref=logs["ref"][:k, 2 * n:], tau_cmd=logs["tau_cmd"][:k],
                      tau=logs["tau"][:k], tau_d=logs["tau_d"][:k], xc=x[:, 2 * n:], status=state, message=message,
                      t_stop=t_stop, x_stop=x_stop, dt=p.dt, control_period=p.control_period, plant=p.plant,
-                     controller=p.controller, reference=p.reference, meta=info)
+                     controller=p.controller, reference=p.reference, meta=info,
+                     state_norms={name: logs["norms"][:k, i] for i, name in enumerate(p.norm_names)},
+                     states_logged=p.log_states == "all" or nx == 2 * n, rows_kept=p.keep_logs,
+                     accumulated=accumulated)
 
 
 _CHECKED: set = set()
@@ -197,7 +241,9 @@ def _check_new_engine(problem: Problem, eng) -> None:
 def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None, qd0=None, xc0=None,
              method: Literal["rk4", "euler", "lsoda", "radau", "bdf"] = "rk4", control_period: float | None = None, save_every: int = 1,
              disturbance: Sequence = (), changes: Sequence = (), bound: float = 1e6,
-             engine: Literal["compiled", "python"] = "compiled", meta: dict | None = None) -> SimResult:
+             engine: Literal["compiled", "python"] = "compiled", meta: dict | None = None,
+             metric_windows: dict | None = None, log_states: Literal["norms", "all"] | None = None,
+             keep_logs: bool = True) -> SimResult:
     """Simulate the closed loop ``arm + controller`` tracking ``reference``.
 
     Parameters
@@ -230,6 +276,18 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
         A state entry beyond this magnitude stops the run with status ``diverged``.
     engine : {"compiled", "python"}
         The numba engine, or the same loop uncompiled (the reference for tests).
+    metric_windows : dict, optional
+        ``{"rms_window": (t0, t1), "max_window": (t0, t1)}`` s: the windows of the metrics the
+        engine accumulates at every logged sample (:func:`neuroarm.metrics.summary` then reads
+        them instead of the rows); default the whole run.
+    log_states : {"norms", "all"}, optional
+        Log the Euclidean norm of each part of the controller state
+        (:meth:`Controller.norm_slices`, ``SimResult.state_norms``) and not the states, or every
+        state (``SimResult.xc``).  Default the controller's choice: ``"norms"`` where its
+        diagnostics need no more (the CMAC, the Lewis NN), ``"all"`` elsewhere.
+    keep_logs : bool
+        False keeps no row (no log is allocated): the result holds the status, the stop time
+        and state and the accumulated metrics, which equal those of a logged run bit for bit.
 
     Returns
     -------
@@ -238,7 +296,8 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
     """
     problem = prepare(plant, controller, reference, t_final=t_final, dt=dt, q0=q0, qd0=qd0, xc0=xc0,
                       method=method, control_period=control_period, save_every=save_every,
-                      disturbance=disturbance, changes=changes, bound=bound, engine=engine)
+                      disturbance=disturbance, changes=changes, bound=bound, engine=engine,
+                      metric_windows=metric_windows, log_states=log_states, keep_logs=keep_logs)
     return run(problem, meta)
 
 
