@@ -50,11 +50,22 @@ def registries():
         table.update(before)
 
 
+def _logged(result) -> dict[str, np.ndarray]:
+    """Every logged array of a result by name, the logged state norms (``norm_<name>``) included."""
+    out = {name: getattr(result, name) for name in LOGGED}
+    out.update({f"norm_{k}": v for k, v in (result.state_norms or {}).items()})
+    return out
+
+
 def max_abs_diff(a, b) -> float:
-    """Largest absolute difference over every logged array of two results (inf if shapes differ)."""
+    """Largest absolute difference over every logged array of two results, the state norms
+    included (inf if shapes or names differ)."""
     worst = 0.0
-    for name in LOGGED:
-        x, y = getattr(a, name), getattr(b, name)
+    la, lb = _logged(a), _logged(b)
+    if la.keys() != lb.keys():
+        return np.inf
+    for name, x in la.items():
+        y = lb[name]
         if x.shape != y.shape:
             return np.inf
         if x.size:
@@ -62,12 +73,19 @@ def max_abs_diff(a, b) -> float:
     return worst
 
 
-def assert_identical(a, b) -> None:
-    """Every logged array bit for bit equal, and the same status."""
+def assert_identical(a, b, *, norms: bool = True) -> None:
+    """Every logged array (with ``norms``, the state norms too) and the accumulated metrics bit
+    for bit equal, and the same status.  ``norms=False`` for controllers that declare different
+    state blocks (the metrics then differ in their state norms)."""
     assert a.status == b.status
     assert a.t_stop == b.t_stop
-    for name in LOGGED:
-        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    la, lb = (_logged(a), _logged(b)) if norms else ({k: getattr(r, k) for k in LOGGED} for r in (a, b))
+    assert la.keys() == lb.keys()
+    for name, x in la.items():
+        assert np.array_equal(x, lb[name]), name
+    assert (a.accumulated is None) == (b.accumulated is None)
+    if a.accumulated is not None and norms:
+        assert np.array_equal(a.accumulated.acc, b.accumulated.acc, equal_nan=True), "accumulated metrics"
 
 
 def windows(t0: float, t1: float) -> list[str]:

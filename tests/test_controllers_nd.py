@@ -335,7 +335,7 @@ def _track(name, law, t_final=8.0):
     arm = arm_from_urdf(name, **ARMS[name])
     ref = JointSinusoid(offset=OFFSETS[name], amplitude=0.3, omega=1.5)
     ctl = _controllers(name)[law](arm)
-    res = na.simulate(arm, ctl, ref, t_final=t_final, dt=1e-3)
+    res = na.simulate(arm, ctl, ref, t_final=t_final, dt=1e-3, log_states="all")  # the weights' bound below
     assert res.ok, res.message
     late = res.t >= t_final - 3.0
     return arm, ctl, ref, res, float(np.sqrt(np.mean(np.sum(res.error[late] ** 2, axis=1))))

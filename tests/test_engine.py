@@ -97,6 +97,10 @@ def test_compiled_equals_python_engine(name, control_period):
     assert fast.meta["engine"] == "compiled" and slow.meta["engine"] == "python"
     assert len(fast.t) == 201
     assert max_abs_diff(fast, slow) <= 1e-12
+    # the metrics the engine accumulates at each logged sample, by both engines
+    np.testing.assert_allclose(fast.accumulated.acc, slow.accumulated.acc, rtol=1e-12, atol=1e-12)
+    bare = simulate(plant, ctl, ref, control_period=control_period, engine="python", keep_logs=False, **kw)
+    assert np.array_equal(bare.accumulated.acc, slow.accumulated.acc) and bare.t.shape == (0,)
     # the run exercises what it claims: the limit bites somewhere, the disturbance is on
     assert np.any(fast.tau_cmd != fast.tau)
     assert np.abs(fast.tau_d).max() > 1.0

@@ -68,7 +68,7 @@ def test_extending_example_runs_from_the_command_line_and_equals_the_library_con
     kw = dict(t_final=2.0, dt=1e-3, q0=(0.0, 0.0))
     ours = na.simulate(arm, mod.MySlotineLi(gamma=10.0), mod.JointCircle(), **kw)
     library = na.simulate(arm, SlotineLi(gamma=10.0), mod.JointCircle(), **kw)
-    assert_identical(ours, library)
+    assert_identical(ours, library, norms=False)  # the example declares no state blocks
 
 
 # ---------------------------------------------------------------------------- the kernel contract

@@ -44,6 +44,9 @@ def test_every_scenario_runs_a_short_horizon_deterministically(sid):
         assert a.status == "ok", a.message
         assert np.all(np.isfinite(a.q)) and np.all(np.isfinite(a.tau_cmd))
     assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau) and np.array_equal(a.xc, b.xc)
+    assert (a.state_norms or {}).keys() == (b.state_norms or {}).keys()
+    assert all(np.array_equal(v, b.state_norms[k]) for k, v in (a.state_norms or {}).items())
+    assert ma == {**mb, "wall_time_s": ma["wall_time_s"]}
 
 
 def test_baseline_scenarios_meet_their_bands():

@@ -11,9 +11,10 @@ the same numbers (the tests hold the two together) and serve single figures.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from neuroarm.errors import ConfigError
 from neuroarm.sim import metric_kernels as mk
 
 
@@ -311,10 +312,12 @@ def summary(result, *, rms_window=None, max_window=None, t_final=None) -> dict:
         return lst(values)
 
     held_rms, held_max = int(a["count_rms"]), int(a["count_max"])
-    if count and getattr(result.controller, "norm_diagnostics", True):
+    if not count:
+        norm_max = {}
+    elif not needs_rows(result.controller):
         norm_max = {name: float(v) for name, v in zip(running.names, a["norm_max"])}
     else:
-        norm_max = state_norm_max(result) if count else {}
+        norm_max = running.state_norm_max if running.state_norm_max is not None else state_norm_max(result)
     figures = {
         "status": result.status,
         "message": result.message,
@@ -340,6 +343,18 @@ def summary(result, *, rms_window=None, max_window=None, t_final=None) -> dict:
     ends = (a["e_first"], a["e_last"], a["t_last"]) if count >= 2 else None
     figures["warnings"] = warnings + run_warnings(result, figures, ends=ends)
     return figures
+
+
+def without_rows(result, *, rms_window=None, max_window=None, t_final=None):
+    """``result`` with no row kept (``SimResult.without_rows``), carrying the running figures of
+    these windows (cut at the horizon as :func:`summary` cuts them), so that :func:`summary`
+    gives the figures of the logged run."""
+    horizon = float(result.t_stop if t_final is None else t_final)
+    rms_window, max_window = clip_window(rms_window, horizon)[0], clip_window(max_window, horizon)[0]
+    running = accumulate(result, rms_window, max_window)
+    if needs_rows(result.controller) and running.state_norm_max is None:
+        running = replace(running, state_norm_max=state_norm_max(result) if len(result.t) else {})
+    return replace(result.without_rows(), accumulated=running)
 
 
 def needs_rows(controller) -> bool:

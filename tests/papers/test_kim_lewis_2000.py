@@ -194,11 +194,13 @@ def test_optimality_identity(alpha, extra, expected):  # check 13
                                                    (CMACController(cmac=CMAC(normalize=True, shape="triangular")),
                                                     ARM_F, DIST)])
 def test_compiled_matches_python_engine(controller, plant, dist):
-    kw = dict(t_final=0.04, dt=1e-3, q0=Q0, disturbance=dist)
+    kw = dict(t_final=0.04, dt=1e-3, q0=Q0, disturbance=dist, log_states="all")
     a = simulate(plant, controller, FAST, **kw)
     b = simulate(plant, controller, FAST, engine="python", **kw)
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.xc, b.xc, rtol=1e-12, atol=1e-12)
+    for name, series in a.state_norms.items():
+        np.testing.assert_allclose(series, b.state_norms[name], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(a.tau_cmd, b.tau_cmd, rtol=1e-12, atol=1e-10)
 
 
@@ -223,6 +225,8 @@ def test_determinism_and_step_size_fig6b():  # check 21 (fast subset)
     a = run("fig6b")[0]
     b = run_scenario(load_scenario("kim-lewis-2000/fig6b"))[0]
     assert np.array_equal(a.q, b.q) and np.array_equal(a.xc, b.xc) and np.array_equal(a.tau, b.tau)
+    assert a.state_norms.keys() == b.state_norms.keys() == {"W"}
+    assert np.array_equal(a.state_norms["W"], b.state_norms["W"])
     half = run_scenario(load_scenario("kim-lewis-2000/fig6b", ["sim.dt=0.0005"]))[0]
     np.testing.assert_allclose(rms_error(half, (10, 20)), rms_error(a, (10, 20)), rtol=0.02)
 

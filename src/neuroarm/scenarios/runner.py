@@ -103,7 +103,8 @@ def run_scenario(scenario: LoadedScenario, *, engine: str = "compiled", keep_log
                **m.summary(result, rms_window=cfg.metrics.rms_window, max_window=cfg.metrics.max_window,
                            t_final=s.t_final)}
     if not keep_logs and result.rows_kept:
-        result = result.without_rows()
+        result = m.without_rows(result, rms_window=cfg.metrics.rms_window, max_window=cfg.metrics.max_window,
+                                t_final=s.t_final)
     metrics["wall_time_s"] = time.perf_counter() - start
     return result, metrics
 

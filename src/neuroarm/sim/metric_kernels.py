@@ -63,13 +63,15 @@ PAIRWISE_BLOCK = 128
 class AccumulatedMetrics:
     """The running figures of a run: ``acc`` for the parameters ``mp``, over ``rms_window`` and
     ``max_window`` (s, already cut at the horizon; None: the whole run), with the names of the
-    state norms of ``mp`` in order."""
+    state norms of ``mp`` in order; ``state_norm_max``, for a controller with norms of its own
+    (``norm_diagnostics`` False), its figure from the rows before they were dropped."""
 
     mp: np.ndarray
     acc: np.ndarray
     rms_window: tuple[float, float] | None
     max_window: tuple[float, float] | None
     names: tuple[str, ...]
+    state_norm_max: dict | None = None
 
     def matches(self, rms_window, max_window) -> bool:
         """Whether these figures are those of the windows asked (compared exactly)."""

@@ -95,15 +95,15 @@ class SimResult:
     def require_rows(self, what: str) -> None:
         """Raise :class:`ConfigError` naming ``what`` when the run kept no rows (``keep_logs=False``)."""
         if not self.rows_kept:
-            raise ConfigError(f"{what} needs the logged samples, and this result kept none (a run with "
+            raise ConfigError(f"{what} cannot be computed: this result kept no logged sample (a run with "
                               "keep_logs=False); rerun it with keep_logs=True")
 
     def require_states(self, what: str) -> np.ndarray:
         """``xc``, or :class:`ConfigError` naming ``what`` when the run logged only the state norms."""
         self.require_rows(what)
         if not self.states_logged:
-            raise ConfigError(f"{what} needs the controller states, and this run logged only their norms "
-                              '(log_states = "norms"): run it with log_states = "all" (scenario key '
+            raise ConfigError(f"{what} cannot be computed: this run logged only the norms of the controller "
+                              'states (log_states = "norms"); run it with log_states = "all" (scenario key '
                               'sim.log_states = "all")')
         return self.xc
 
