@@ -132,43 +132,62 @@ def new_accumulator(mp: np.ndarray) -> np.ndarray:
 
 
 @_jit
-def _sum_squares(a, lo, n):
-    """``sum(a[lo:lo + n] ** 2)`` in numpy's pairwise order (``pairwise_sum`` of its loops)."""
+def _leaf_sum_squares(a, lo, n):
+    """``sum(a[lo:lo + n] ** 2)`` for ``n <= PAIRWISE_BLOCK`` in numpy's order: eight running
+    sums, then the rest in turn (``pairwise_sum`` of numpy's loops)."""
+    b = a[lo:lo + n]  # a view, and indices from range(): no negative-index arithmetic per load
     if n < 8:
         s = 0.0
-        for i in range(lo, lo + n):
-            s += a[i] * a[i]
+        for i in range(n):
+            s += b[i] * b[i]
         return s
+    r0 = b[0] * b[0]
+    r1 = b[1] * b[1]
+    r2 = b[2] * b[2]
+    r3 = b[3] * b[3]
+    r4 = b[4] * b[4]
+    r5 = b[5] * b[5]
+    r6 = b[6] * b[6]
+    r7 = b[7] * b[7]
+    end = n - n % 8
+    for i in range(8, end, 8):
+        r0 += b[i] * b[i]
+        r1 += b[i + 1] * b[i + 1]
+        r2 += b[i + 2] * b[i + 2]
+        r3 += b[i + 3] * b[i + 3]
+        r4 += b[i + 4] * b[i + 4]
+        r5 += b[i + 5] * b[i + 5]
+        r6 += b[i + 6] * b[i + 6]
+        r7 += b[i + 7] * b[i + 7]
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for i in range(end, n):
+        s += b[i] * b[i]
+    return s
+
+
+@njit(_nrt=False)  # not cached: numba cannot link a cached recursive function into a new caller
+def _pairwise_sum_squares(a, lo, n):
+    """``sum(a[lo:lo + n] ** 2)`` in numpy's pairwise order: halves (rounded to multiples of
+    8) until a part fits in a block."""
     if n <= PAIRWISE_BLOCK:
-        r0 = a[lo] * a[lo]
-        r1 = a[lo + 1] * a[lo + 1]
-        r2 = a[lo + 2] * a[lo + 2]
-        r3 = a[lo + 3] * a[lo + 3]
-        r4 = a[lo + 4] * a[lo + 4]
-        r5 = a[lo + 5] * a[lo + 5]
-        r6 = a[lo + 6] * a[lo + 6]
-        r7 = a[lo + 7] * a[lo + 7]
-        i = 8
-        end = n - n % 8
-        while i < end:
-            j = lo + i
-            r0 += a[j] * a[j]
-            r1 += a[j + 1] * a[j + 1]
-            r2 += a[j + 2] * a[j + 2]
-            r3 += a[j + 3] * a[j + 3]
-            r4 += a[j + 4] * a[j + 4]
-            r5 += a[j + 5] * a[j + 5]
-            r6 += a[j + 6] * a[j + 6]
-            r7 += a[j + 7] * a[j + 7]
-            i += 8
-        s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-        while i < n:
-            s += a[lo + i] * a[lo + i]
-            i += 1
-        return s
+        return _leaf_sum_squares(a, lo, n)
     n2 = n // 2
     n2 -= n2 % 8
-    return _sum_squares(a, lo, n2) + _sum_squares(a, lo + n2, n - n2)
+    return _pairwise_sum_squares(a, lo, n2) + _pairwise_sum_squares(a, lo + n2, n - n2)
+
+
+@_jit
+def _sum_squares(a, lo, n):
+    """``sum(a[lo:lo + n] ** 2)`` in numpy's pairwise order; the first split is written out, so
+    that a state block of up to about 2 blocks (a CMAC's 162 weights) takes no recursive call."""
+    if n <= PAIRWISE_BLOCK:
+        return _leaf_sum_squares(a, lo, n)
+    n2 = n // 2
+    n2 -= n2 % 8
+    m = n - n2
+    left = _leaf_sum_squares(a, lo, n2) if n2 <= PAIRWISE_BLOCK else _pairwise_sum_squares(a, lo, n2)
+    right = _leaf_sum_squares(a, lo + n2, m) if m <= PAIRWISE_BLOCK else _pairwise_sum_squares(a, lo + n2, m)
+    return left + right
 
 
 @_jit
