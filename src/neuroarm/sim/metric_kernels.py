@@ -203,7 +203,7 @@ def block_norms(mp, xc, base, norms):
         norms[b] = math.sqrt(_sum_squares(xc, base + start, stop - start))
 
 
-@_jit
+@njit(cache=True, _nrt=False, inline="always")
 def _max_into(acc, i, v):
     """``acc[i] = max(acc[i], v)``, NaN sticking as in ``np.max``."""
     m = acc[i]
