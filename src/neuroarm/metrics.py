@@ -226,7 +226,7 @@ def _limit(result) -> np.ndarray:
     return result.plant.torque_limit() if result.plant is not None else np.full(result.n_dof, np.inf)
 
 
-def metric_parameters(result, rms_window=None, max_window=None) -> tuple[np.ndarray, tuple[str, ...]]:
+def _result_parameters(result, rms_window=None, max_window=None) -> tuple[np.ndarray, tuple[str, ...]]:
     """The parameters ``mp`` of :func:`neuroarm.sim.metric_kernels.metrics_sample` for a result's
     arm and controller over the given windows (already cut at the horizon), and the names of
     its state norms."""
@@ -249,7 +249,7 @@ def accumulate(result, rms_window=None, max_window=None) -> mk.AccumulatedMetric
     result.require_rows(f"metrics over rms_window = {rms_window}, max_window = {max_window} "
                         f"(the run accumulated {None if acc is None else acc.rms_window} and "
                         f"{None if acc is None else acc.max_window})")
-    mp, names = metric_parameters(result, rms_window, max_window)
+    mp, names = _result_parameters(result, rms_window, max_window)
     k = len(names)
     norms = result.state_norms
     if k and norms is not None:

@@ -227,7 +227,8 @@ class SimResult:
             "state_norms": None if self.state_norms is None else list(norms), "states_logged": self.states_logged,
             "rows_kept": self.rows_kept,
             "accumulated": None if acc is None else {"rms_window": acc.rms_window, "max_window": acc.max_window,
-                                                     "names": list(acc.names)},
+                                                     "names": list(acc.names),
+                                                     "state_norm_max": acc.state_norm_max},
             "plant": None if self.plant is None else self.plant.model_dump(mode="json", by_alias=True),
             "controller": None if self.controller is None else self.controller.model_dump(mode="json"),
             "reference": None if self.reference is None else self.reference.model_dump(mode="json"),
@@ -254,7 +255,8 @@ class SimResult:
                 if acc is not None:
                     acc = AccumulatedMetrics(mp=z["accumulated_mp"], acc=z["accumulated_acc"],
                                              rms_window=_window(acc["rms_window"]),
-                                             max_window=_window(acc["max_window"]), names=tuple(acc["names"]))
+                                             max_window=_window(acc["max_window"]), names=tuple(acc["names"]),
+                                             state_norm_max=acc.get("state_norm_max"))
         except (OSError, KeyError, ValueError) as err:
             raise ConfigError(f"{path}: not a neuroarm result file ({err})") from None
         plant = None if info["plant"] is None else TwoLinkArm.model_validate(info["plant"])

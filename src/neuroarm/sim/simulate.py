@@ -284,10 +284,12 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
         Log the Euclidean norm of each part of the controller state
         (:meth:`Controller.norm_slices`, ``SimResult.state_norms``) and not the states, or every
         state (``SimResult.xc``).  Default the controller's choice: ``"norms"`` where its
-        diagnostics need no more (the CMAC, the Lewis NN), ``"all"`` elsewhere.
+        diagnostics need no more (the CMAC, the Lewis NN), ``"all"`` elsewhere.  The stiff
+        methods log every state and accumulate nothing (the metrics come from their rows).
     keep_logs : bool
         False keeps no row (no log is allocated): the result holds the status, the stop time
-        and state and the accumulated metrics, which equal those of a logged run bit for bit.
+        and state and the accumulated metrics, which equal those of a logged run bit for bit
+        (fixed-step methods only: the stiff methods keep their rows).
 
     Returns
     -------
