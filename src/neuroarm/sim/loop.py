@@ -120,6 +120,10 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     sampled = control_every > 0
     continuous = not sampled
     n_int = na if sampled else nx  # sampled: the controller state moves by Euler, once a period
+    # the controller states through views indexed from 0: numba then drops the negative-index
+    # wraparound and LLVM vectorises the loops (range(na, n) kept both, scalar)
+    n_c = n_int - na
+    xc, xtc, k1c, k2c, k3c, k4c = x[na:], xt[na:], k1[na:], k2[na:], k3[na:], k4[na:]
     next_change = 0
     n_log = 0
     next_sample = 0  # step counters instead of a modulo per step
@@ -182,16 +186,16 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         if method == 1:
             for i in range(na):
                 x[i] += h * k1[i]
-            for i in range(na, n_int):
-                x[i] += h * k1[i]
+            for i in range(n_c):
+                xc[i] += h * k1c[i]
         else:
             # stage 2 at t + h/2
             th = (k + 0.5) * dt
             t1 = (k + 1) * dt
             for i in range(na):
                 xt[i] = x[i] + 0.5 * h * k1[i]
-            for i in range(na, n_int):
-                xt[i] = x[i] + 0.5 * h * k1[i]
+            for i in range(n_c):
+                xtc[i] = xc[i] + 0.5 * h * k1c[i]
             if continuous:
                 reference_eval(rp, th, ref)
                 controller_step(cp, th, xt, ref, tau_cmd, k2)
@@ -204,8 +208,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             # stage 3 at t + h/2 (the reference and disturbance are those of stage 2)
             for i in range(na):
                 xt[i] = x[i] + 0.5 * h * k2[i]
-            for i in range(na, n_int):
-                xt[i] = x[i] + 0.5 * h * k2[i]
+            for i in range(n_c):
+                xtc[i] = xc[i] + 0.5 * h * k2c[i]
             if continuous:
                 controller_step(cp, th, xt, ref, tau_cmd, k3)
                 for i in range(n):
@@ -215,8 +219,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             # stage 4 at t + h
             for i in range(na):
                 xt[i] = x[i] + h * k3[i]
-            for i in range(na, n_int):
-                xt[i] = x[i] + h * k3[i]
+            for i in range(n_c):
+                xtc[i] = xc[i] + h * k3c[i]
             if continuous:
                 reference_eval(rp, t1, ref)
                 controller_step(cp, t1, xt, ref, tau_cmd, k4)
@@ -228,19 +232,19 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             plant_state_derivative(pp, xt, tau_net, k4)
             for i in range(na):
                 x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            for i in range(na, n_int):
-                x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            for i in range(n_c):
+                xc[i] += (h / 6.0) * (k1c[i] + 2.0 * k2c[i] + 2.0 * k3c[i] + k4c[i])
         if sampled and k + 1 == next_sample:
             period = control_every * dt
-            for i in range(na, nx):
-                x[i] += period * k1[i]
+            for i in range(nx - na):
+                xc[i] += period * k1c[i]
         k += 1
         within = True
         for i in range(na):
             if not abs(x[i]) <= bound:  # NaN fails this test too
                 within = False
-        for i in range(na, nx):
-            if not abs(x[i]) <= bound:
+        for i in range(nx - na):
+            if not abs(xc[i]) <= bound:
                 within = False
         if not within:
             status = STATUS_BOUND
