@@ -12,7 +12,8 @@ from scipy.integrate import simpson
 from neuroarm import ParameterChange, SineTorque, TaskCircle, arm_from_preset, simulate
 from neuroarm.approximators import CMAC
 from neuroarm.controllers.hjb_design import hjb_design
-from neuroarm.controllers.kim_lewis import CMACController, OCTC, cmac_step, octc_step
+from neuroarm.controllers.kim_lewis import (FAST_4X3, FAST_4X3_GAUSS, FAST_NONE, CMACController, OCTC,
+                                           cmac_step, octc_step)
 from neuroarm.kinematics.two_link import forward_kinematics
 from neuroarm.metrics import mean_error, rms_error
 from neuroarm.scenarios import check_expected, load_scenario, run_scenario, scenario_ids
@@ -219,6 +220,40 @@ def test_general_cmac_path_matches_fast_path():
         out.append((tau, dx[4:]))
     np.testing.assert_allclose(out[0][0], out[1][0], rtol=1e-13)
     np.testing.assert_allclose(out[0][1], out[1][1], rtol=1e-13, atol=1e-12)
+
+
+@pytest.mark.parametrize("cmac,path", [
+    (CMAC(), FAST_4X3_GAUSS),
+    (CMAC(centers=[(0.5, 1.25, 2.0), (-3.0, -1.0, 1.0), (-0.2, 0.0, 0.2), (1.0, 2.0, 3.0)],
+          widths=[(0.7,) * 3, (2.0,) * 3, (0.15,) * 3, (1.0,) * 3]), FAST_4X3_GAUSS),
+    (CMAC(centers=[(-1.0, 0.0, 1.0), (-1.0, 0.1, 1.0), (-1.0, 0.0, 1.0), (-1.0, 0.0, 1.0)]), FAST_4X3),
+    (CMAC(widths=[(1.0, 0.9, 1.0)] + [(1.0,) * 3] * 3), FAST_4X3),
+    (CMAC(shape="triangular", widths=1.5), FAST_4X3),
+    (CMAC(normalize=True), FAST_NONE)])
+def test_cmac_law_against_numpy(cmac, path):
+    """tau (40), (44) and dW/dt (45) of the compiled law on each of its paths against numpy's
+    features, including inputs so far out that the shared exponentials give way to one per field."""
+    ctl = CMACController(cmac=cmac, kz=8.0)
+    assert ctl._fast_path() == path
+    cp = ctl.parameters(ARM_F)
+    d = ctl.design(ARM_F)
+    rng = np.random.default_rng(11)
+    ref = np.array([0.05, 1.5, 0.0, -0.6, -7.5, 7.9])
+    for far in (None, 0, 2, 3):
+        x = np.concatenate([rng.uniform(-1.5, 2.5, 4), rng.normal(0, 3, 162)])
+        if far is not None:
+            x[far] = 40.0 if far != 3 else -400.0
+        W = x[4:].reshape(81, 2)
+        phi = cmac.features(x[:4])
+        e, de = ref[:2] - x[:2], ref[2:4] - x[2:4]
+        r = de + d.Lam @ e
+        nz = np.sqrt(e @ e + r @ r)
+        tau_np = W.T @ phi + d.Rinv @ r + 8.0 * r / (np.linalg.norm(r) + ctl.delta)
+        dW_np = ctl.gamma * (np.outer(phi, r) - ctl.kappa * nz * W)
+        tau, dx = np.empty(2), np.zeros(166)
+        cmac_step(cp, 0.3, x, ref, tau, dx)
+        np.testing.assert_allclose(tau, tau_np, rtol=1e-13, atol=1e-11)
+        np.testing.assert_allclose(dx[4:], dW_np.ravel(), rtol=1e-13, atol=1e-12 * np.abs(dW_np).max())
 
 
 def test_determinism_and_step_size_fig6b():  # check 21 (fast subset)

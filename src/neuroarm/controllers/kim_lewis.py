@@ -188,39 +188,82 @@ class OCTC(_HJBWeights):
 
 # ---------------------------------------------------------------------------------- CMAC
 # cp: Lam, R^-1 (row-major), the gains, the CMAC's shape code, normalisation flag and cell count,
-# the fast-path flag (1: four inputs of three fields, not normalised, the paper's CMAC) and the
-# partition table of neuroarm.approximators.cmac.features_into
+# the fast-path code (FAST_*) and the partition table of neuroarm.approximators.cmac.features_into;
+# on the shared-exponential path the table is followed by four rows (c_mid, 1/s^2, 2 h/s^2,
+# exp(-h^2/s^2)), one per input (see _factors_4x3)
 CMAC_LAYOUT = Layout(lam=(2, 2), rinv=(2, 2), gamma=(), kappa=(), kz=(), delta=(), shape=(), normalize=(),
                      n_cells=(), fast=(), table=None)
 (_C_LAM, _C_RINV, _C_GAMMA, _C_KAPPA, _C_KZ, _C_DELTA, _C_SHAPE, _C_NORM, _C_NCELLS, _C_FAST,
  _C_TABLE) = CMAC_LAYOUT.offsets(*CMAC_LAYOUT.names)
 _W0 = 4  # first weight in the full state x = [q, qd, W]
+FAST_NONE, FAST_4X3, FAST_4X3_GAUSS = 0, 1, 2
+"""Fast-path codes: the general in-place Kronecker path; four inputs of three fields, not
+normalised (the paper's CMAC); the same with Gaussian fields on equally spaced centres of one
+width per input, which share their exponentials."""
+_C_GAUSS = _C_TABLE + 1 + 4 * 8  # after the 4 x 3 partition table: n_in, then (source, 3, c, s) x 4
+_EXP_ARG_MAX = 700.0  # exp(-700) is a normal double and exp(700) finite
 
 
 @kernel
-def _cmac_4x3(cp, shape, x, ref, dx, g1, g2, decay):
-    """Unnormalised four-input, three-field CMAC (the paper's): the 12 factors evaluated once,
-    the 81 products by nested loops in Kronecker order, ``W^T phi`` and the weight law (45).
+def _factors_4x3(cp, shape, fast, x, ref):
+    """The 12 one-dimensional factors of a four-input, three-field CMAC, as four 3-tuples.
 
-    The factors are parked in the last 12 slots of ``dx`` (cells 75-80), which the loop writes
-    only after its last read of them (input 4's factors are held in scalars).
+    On the shared-exponential path (``fast == FAST_4X3_GAUSS``: centres ``c - h, c, c + h`` and
+    one width ``s`` per input) ``mu = exp(-(d +- h)^2 / s^2) = E k Q^(-+1)`` with ``d = x - c``,
+    ``E = exp(-d^2 / s^2)``, ``Q = exp(2 h d / s^2)``, ``k = exp(-h^2 / s^2)``; the four ``E``
+    are taken as one exponential of their exponents' sum and folded into the first input's
+    factors (phi is their product), so a call takes 5 exponentials instead of 12.  Inputs so
+    far out that an exponent leaves [-700, 700] take the fields one by one.
     """
-    base = _W0 + 2 * 81 - 12
-    for i in range(4):
-        p = _C_TABLE + 1 + 8 * i
-        xi = input_value(cp[p], x, ref)
-        for b in range(3):
-            dx[base + 3 * i + b] = field_value(shape, xi, cp[p + 2 + b], cp[p + 5 + b])
-    D = (dx[base + 9], dx[base + 10], dx[base + 11])
+    if fast == FAST_4X3_GAUSS:
+        g = _C_GAUSS
+        d1 = input_value(cp[_C_TABLE + 1], x, ref) - cp[g]
+        d2 = input_value(cp[_C_TABLE + 9], x, ref) - cp[g + 4]
+        d3 = input_value(cp[_C_TABLE + 17], x, ref) - cp[g + 8]
+        d4 = input_value(cp[_C_TABLE + 25], x, ref) - cp[g + 12]
+        u = ((d1 * d1 * cp[g + 1] + d2 * d2 * cp[g + 5]) + d3 * d3 * cp[g + 9]) + d4 * d4 * cp[g + 13]
+        v1 = d1 * cp[g + 2]
+        v2 = d2 * cp[g + 6]
+        v3 = d3 * cp[g + 10]
+        v4 = d4 * cp[g + 14]
+        if (u <= _EXP_ARG_MAX and abs(v1) <= _EXP_ARG_MAX and abs(v2) <= _EXP_ARG_MAX
+                and abs(v3) <= _EXP_ARG_MAX and abs(v4) <= _EXP_ARG_MAX):
+            e = math.exp(-u)
+            sk = e * cp[g + 3]
+            q1 = math.exp(v1)
+            q2 = math.exp(v2)
+            q3 = math.exp(v3)
+            q4 = math.exp(v4)
+            k2, k3, k4 = cp[g + 7], cp[g + 11], cp[g + 15]
+            return ((sk / q1, e, sk * q1), (k2 / q2, 1.0, k2 * q2), (k3 / q3, 1.0, k3 * q3),
+                    (k4 / q4, 1.0, k4 * q4))
+    return (_fields_3(cp, shape, _C_TABLE + 1, x, ref), _fields_3(cp, shape, _C_TABLE + 9, x, ref),
+            _fields_3(cp, shape, _C_TABLE + 17, x, ref), _fields_3(cp, shape, _C_TABLE + 25, x, ref))
+
+
+@kernel
+def _fields_3(cp, shape, p, x, ref):
+    """The three fields of the input whose table block starts at ``cp[p]`` (source, 3, c, s)."""
+    xi = input_value(cp[p], x, ref)
+    return (field_value(shape, xi, cp[p + 2], cp[p + 5]), field_value(shape, xi, cp[p + 3], cp[p + 6]),
+            field_value(shape, xi, cp[p + 4], cp[p + 7]))
+
+
+@kernel
+def _cmac_4x3(cp, shape, fast, x, ref, dx, g1, g2, decay):
+    """Unnormalised four-input, three-field CMAC (the paper's): the 12 factors evaluated once
+    (:func:`_factors_4x3`), the 81 products by nested loops in Kronecker order, ``W^T phi`` and
+    the weight law (45)."""
+    A, B, C, D = _factors_4x3(cp, shape, fast, x, ref)
     y1 = 0.0
     y2 = 0.0
     i = _W0
     for ia in range(3):
-        pa = dx[base + ia]
+        pa = A[ia]
         for ib in range(3):
-            pab = pa * dx[base + 3 + ib]
+            pab = pa * B[ib]
             for ic in range(3):
-                pabc = pab * dx[base + 6 + ic]
+                pabc = pab * C[ic]
                 for id_ in range(3):
                     phi = pabc * D[id_]
                     w1 = x[i]
@@ -253,8 +296,9 @@ def cmac_step(cp, t, x, ref, tau, dx):
     g1 = gamma * r1
     g2 = gamma * r2
     shape = int(cp[_C_SHAPE])
-    if cp[_C_FAST] != 0.0:
-        y1, y2 = _cmac_4x3(cp, shape, x, ref, dx, g1, g2, decay)
+    fast = int(cp[_C_FAST])
+    if fast != FAST_NONE:
+        y1, y2 = _cmac_4x3(cp, shape, fast, x, ref, dx, g1, g2, decay)
     else:
         s = features_into(cp, _C_TABLE, shape, x, ref, dx, _W0 + 1, 2)
         scale = 1.0
@@ -349,17 +393,36 @@ class CMACController(_HJBWeights):
     def n_states(self, arm) -> int:
         return self.cmac.n_cells * arm.n_dof
 
-    def _fast_path(self) -> bool:
-        return self.cmac.partitions == (3, 3, 3, 3) and not self.cmac.normalize
+    def _fast_path(self) -> int:
+        """FAST_4X3_GAUSS, FAST_4X3 or FAST_NONE for this CMAC."""
+        if self.cmac.partitions != (3, 3, 3, 3) or self.cmac.normalize:
+            return FAST_NONE
+        if self.cmac.shape == "gaussian" and all(
+                c[2] - c[1] == c[1] - c[0] and w[0] == w[1] == w[2]
+                for c, w in zip(self.cmac.centers, self.cmac.width_lists())):
+            return FAST_4X3_GAUSS
+        return FAST_4X3
+
+    def _table(self, fast: int) -> np.ndarray:
+        """The partition table, followed on the shared-exponential path by one row per input:
+        the middle centre ``c``, ``1/s^2``, ``2 h/s^2`` and ``exp(-h^2/s^2)``, h the spacing."""
+        table = self.cmac.table(self._sources())
+        if fast != FAST_4X3_GAUSS:
+            return table
+        rows = []
+        for c, w in zip(self.cmac.centers, self.cmac.width_lists()):
+            h, inv_s2 = float(c[1] - c[0]), 1.0 / (float(w[0]) * float(w[0]))
+            rows.append([float(c[1]), inv_s2, 2.0 * h * inv_s2, math.exp(-h * h * inv_s2)])
+        return np.concatenate([table, np.ravel(rows)])
 
     def parameters(self, arm) -> np.ndarray:
         if arm.n_dof != 2:
             raise ConfigError(f"kim_lewis_cmac is written for the two-link arm; got {arm.n_dof} joints")
         d = self.design(arm)
+        fast = self._fast_path()
         return CMAC_LAYOUT.pack(lam=d.Lam, rinv=d.Rinv, gamma=self.gamma, kappa=self.kappa, kz=self.kz,
                                 delta=self.delta, shape=self.cmac.shape_code, normalize=float(self.cmac.normalize),
-                                n_cells=self.cmac.n_cells, fast=float(self._fast_path()),
-                                table=self.cmac.table(self._sources()))
+                                n_cells=self.cmac.n_cells, fast=float(fast), table=self._table(fast))
 
     def state_blocks(self, arm) -> dict[str, tuple[slice, tuple[int, ...]]]:
         n = self.n_states(arm)
