@@ -205,8 +205,9 @@ _EXP_ARG_MAX = 700.0  # exp(-700) is a normal double and exp(700) finite
 
 
 @kernel
-def _factors_4x3(cp, shape, fast, x, ref):
-    """The 12 one-dimensional factors of a four-input, three-field CMAC, as four 3-tuples.
+def _factors_4x3(cp, shape, fast, x, ref, out, base):
+    """The 12 one-dimensional factors of a four-input, three-field CMAC into
+    ``out[base + 3 i + b]`` (input i, field b).
 
     On the shared-exponential path (``fast == FAST_4X3_GAUSS``: centres ``c - h, c, c + h`` and
     one width ``s`` per input) ``mu = exp(-(d +- h)^2 / s^2) = E k Q^(-+1)`` with ``d = x - c``,
@@ -215,55 +216,60 @@ def _factors_4x3(cp, shape, fast, x, ref):
     factors (phi is their product), so a call takes 5 exponentials instead of 12.  Inputs so
     far out that an exponent leaves [-700, 700] take the fields one by one.
     """
-    if fast == FAST_4X3_GAUSS:
-        g = _C_GAUSS
-        d1 = input_value(cp[_C_TABLE + 1], x, ref) - cp[g]
-        d2 = input_value(cp[_C_TABLE + 9], x, ref) - cp[g + 4]
-        d3 = input_value(cp[_C_TABLE + 17], x, ref) - cp[g + 8]
-        d4 = input_value(cp[_C_TABLE + 25], x, ref) - cp[g + 12]
-        u = ((d1 * d1 * cp[g + 1] + d2 * d2 * cp[g + 5]) + d3 * d3 * cp[g + 9]) + d4 * d4 * cp[g + 13]
-        v1 = d1 * cp[g + 2]
-        v2 = d2 * cp[g + 6]
-        v3 = d3 * cp[g + 10]
-        v4 = d4 * cp[g + 14]
-        if (u <= _EXP_ARG_MAX and abs(v1) <= _EXP_ARG_MAX and abs(v2) <= _EXP_ARG_MAX
-                and abs(v3) <= _EXP_ARG_MAX and abs(v4) <= _EXP_ARG_MAX):
-            e = math.exp(-u)
-            sk = e * cp[g + 3]
-            q1 = math.exp(v1)
-            q2 = math.exp(v2)
-            q3 = math.exp(v3)
-            q4 = math.exp(v4)
-            k2, k3, k4 = cp[g + 7], cp[g + 11], cp[g + 15]
-            return ((sk / q1, e, sk * q1), (k2 / q2, 1.0, k2 * q2), (k3 / q3, 1.0, k3 * q3),
-                    (k4 / q4, 1.0, k4 * q4))
-    return (_fields_3(cp, shape, _C_TABLE + 1, x, ref), _fields_3(cp, shape, _C_TABLE + 9, x, ref),
-            _fields_3(cp, shape, _C_TABLE + 17, x, ref), _fields_3(cp, shape, _C_TABLE + 25, x, ref))
-
-
-@kernel
-def _fields_3(cp, shape, p, x, ref):
-    """The three fields of the input whose table block starts at ``cp[p]`` (source, 3, c, s)."""
-    xi = input_value(cp[p], x, ref)
-    return (field_value(shape, xi, cp[p + 2], cp[p + 5]), field_value(shape, xi, cp[p + 3], cp[p + 6]),
-            field_value(shape, xi, cp[p + 4], cp[p + 7]))
+    gauss = fast == FAST_4X3_GAUSS
+    u = 0.0
+    v_max = 0.0
+    for i in range(4):  # the inputs (parked in the middle slots) and the exponents of Q
+        xi = input_value(cp[_C_TABLE + 1 + 8 * i], x, ref)
+        out[base + 3 * i + 1] = xi
+        if gauss:
+            g = _C_GAUSS + 4 * i
+            d = xi - cp[g]
+            u += d * d * cp[g + 1]
+            v = d * cp[g + 2]
+            v_max = max(v_max, abs(v))
+            out[base + 3 * i] = v
+    if gauss and u <= _EXP_ARG_MAX and v_max <= _EXP_ARG_MAX:
+        e = math.exp(-u)
+        for i in range(4):
+            q = math.exp(out[base + 3 * i])
+            k = cp[_C_GAUSS + 4 * i + 3]
+            m = 1.0
+            if i == 0:
+                k *= e
+                m = e
+            out[base + 3 * i] = k / q
+            out[base + 3 * i + 1] = m
+            out[base + 3 * i + 2] = k * q
+    else:
+        for i in range(4):
+            p = _C_TABLE + 1 + 8 * i
+            xi = out[base + 3 * i + 1]
+            for b in range(3):
+                out[base + 3 * i + b] = field_value(shape, xi, cp[p + 2 + b], cp[p + 5 + b])
 
 
 @kernel
 def _cmac_4x3(cp, shape, fast, x, ref, dx, g1, g2, decay):
     """Unnormalised four-input, three-field CMAC (the paper's): the 12 factors evaluated once
     (:func:`_factors_4x3`), the 81 products by nested loops in Kronecker order, ``W^T phi`` and
-    the weight law (45)."""
-    A, B, C, D = _factors_4x3(cp, shape, fast, x, ref)
+    the weight law (45).
+
+    The factors are parked in the last 12 slots of ``dx`` (cells 75-80), which the loop writes
+    only after its last read of them (input 4's factors are held in scalars).
+    """
+    base = _W0 + 2 * 81 - 12
+    _factors_4x3(cp, shape, fast, x, ref, dx, base)
+    D = (dx[base + 9], dx[base + 10], dx[base + 11])
     y1 = 0.0
     y2 = 0.0
     i = _W0
     for ia in range(3):
-        pa = A[ia]
+        pa = dx[base + ia]
         for ib in range(3):
-            pab = pa * B[ib]
+            pab = pa * dx[base + 3 + ib]
             for ic in range(3):
-                pabc = pab * C[ic]
+                pabc = pab * dx[base + 6 + ic]
                 for id_ in range(3):
                     phi = pabc * D[id_]
                     w1 = x[i]
