@@ -181,6 +181,7 @@ def test_package_kernel_hashes_cover_only_what_they_reach():
     sources, constants = kernel_closure(cmac_step, state_derivative)
     assert set(sources) == {
         "neuroarm.controllers.kim_lewis.cmac_step", "neuroarm.controllers.kim_lewis._cmac_4x3",
+        "neuroarm.controllers.kim_lewis._factors_4x3",
         "neuroarm.approximators.cmac.features_into", "neuroarm.approximators.cmac.field_value",
         "neuroarm.approximators.cmac.input_value", "neuroarm.plants.kernels.state_derivative",
         "neuroarm.plants.kernels.accelerations", "neuroarm.plants.kernels.mass_matrix",
