@@ -89,6 +89,26 @@ def _drop_none(obj):
     return obj
 
 
+def _controller_table(config: Scenario, base_dir: Path, plant_table: dict | None = None) -> dict:
+    """The ``[controller]`` table with its ``model`` resolved (see :func:`_controller`);
+    ``plant_table`` is ``config.plant.table(base_dir)`` if already at hand."""
+    from neuroarm.scenarios.model import plant_class, resolve_paths
+
+    table = dict(config.controller)
+    model = table.get("model")
+    if isinstance(model, dict):
+        if "path" not in model and "model" not in model:
+            model = {**(config.plant.table(base_dir) if plant_table is None else plant_table), **model}
+        kind = model.get("type", config.plant.type)
+        table["model"] = resolve_paths(plant_class(kind), model, base_dir)
+    return table
+
+
+def _needs_plant(controller) -> bool:
+    """A model-based controller without a model of its own takes the arm as built (``bind``)."""
+    return getattr(controller, "model", False) is None and callable(getattr(controller, "bind", None))
+
+
 def _controller(config: Scenario, plant, base_dir: Path):
     """The controller of ``[controller]``; a model-based one (a ``model`` field and ``bind``) gets
     its model of the arm from ``[plant]``.
@@ -98,19 +118,8 @@ def _controller(config: Scenario, plant, base_dir: Path):
     it (the same arm, say, with another payload).  Relative paths are read against the
     scenario file's folder, as in ``[plant]``.
     """
-    from neuroarm.scenarios.model import plant_class, resolve_paths
-
-    table = dict(config.controller)
-    model = table.get("model")
-    if isinstance(model, dict):
-        if "path" not in model and "model" not in model:
-            model = {**config.plant.table(base_dir), **model}
-        kind = model.get("type", config.plant.type)
-        table["model"] = resolve_paths(plant_class(kind), model, base_dir)
-    controller = controller_from_dict(table)
-    if getattr(controller, "model", False) is None and callable(getattr(controller, "bind", None)):
-        controller = controller.bind(plant)
-    return controller
+    controller = controller_from_dict(_controller_table(config, base_dir))
+    return controller.bind(plant) if _needs_plant(controller) else controller
 
 
 def scenario_ids() -> list[str]:
@@ -186,8 +195,15 @@ def _find_bad_floats(obj, path=""):
     return None
 
 
+# a decimal TOML number without underscores: Python reads it as tomllib does (``float``, ``int``)
+_PLAIN_NUMBER = re.compile(r"[+-]?(?:0|[1-9][0-9]*)(?P<float>(?:\.[0-9]+)?(?:[eE][+-]?[0-9]+)?)")
+
+
 def parse_value(text: str):
     """A ``--set`` value: any TOML value (number, array, boolean, quoted string), else a bare string."""
+    number = _PLAIN_NUMBER.fullmatch(text)
+    if number:
+        return float(text) if number.group("float") else int(text)
     try:
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
@@ -236,26 +252,169 @@ def load_scenario(source: str | Path, overrides=None) -> LoadedScenario:
             raise ConfigError(f"scenario file {str(path)!r} does not exist")
     else:
         path = scenario_path(str(source))
-    text = path.read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ConfigError(f"{path.name}: not valid TOML: {err}") from None
-    bad = _find_bad_floats(data)
-    if bad:
-        line = _line_of(text, bad)
-        raise ConfigError(f"{path.name}{f' line {line}' if line else ''}: {bad} must be a finite number; "
-                          f"NaN and infinity are not allowed")
-    for assignment in overrides or ():
-        apply_override(data, assignment)
-    data.setdefault("id", path.stem if path.parent != Path(str(DATA)) else path.stem)
-    overrides = tuple(overrides or ())
-    try:
-        config = validate_model(Scenario, data)
-        plant = config.plant.arm(path.parent)
-        controller = _controller(config, plant, path.parent)
-        reference = reference_from_dict(config.reference)
-    except NeuroarmError as err:
-        raise ConfigError(_where(path, text, str(err), overrides)) from None
-    return LoadedScenario(config=config, plant=plant, controller=controller, reference=reference, path=str(path),
-                          overrides=overrides)
+    return ScenarioTemplate(path, path.read_text()).load(overrides)
+
+
+def _own_path(data: dict, key: str, owned: set) -> None:
+    """Replace the tables and lists on the way to ``key`` in ``data`` by copies of their own
+    (``owned``: the ids of the copies made so far), so that setting ``key`` leaves the
+    document they were shared with as it was.  Stops where the way ends (a missing key, a
+    value, a bad index); :func:`apply_override` then reports it as it would have."""
+    node = data
+    for p in key.strip().split(".")[:-1]:
+        if isinstance(node, list):
+            if not p.isdigit() or int(p) >= len(node):
+                return
+            p = int(p)
+        elif p not in node:
+            return
+        child = node[p]
+        if not isinstance(child, (dict, list)):
+            return
+        if id(child) not in owned:
+            child = node[p] = child.copy()
+            owned.add(id(child))
+        node = child
+
+
+class _Memo:
+    """A bounded ``key -> object`` store; the oldest entry goes first when full."""
+
+    def __init__(self, size: int = 256):
+        self._items: dict = {}
+        self._size = size
+
+    def get(self, key):
+        return self._items.get(key)
+
+    def put(self, key, value) -> None:
+        if len(self._items) >= self._size:
+            del self._items[next(iter(self._items))]
+        self._items[key] = value
+
+
+# the sections of a scenario that are models of their own, validated once per distinct table
+_MODEL_SECTIONS = ("plant", "disturbance", "sim", "metrics")
+
+
+class ScenarioTemplate:
+    """A scenario file parsed once, loaded with many sets of ``--set`` overrides.
+
+    :meth:`load` gives what :func:`load_scenario` gives for the same text and overrides, to
+    the bit, with the same errors.  What a load does not change is reused from earlier loads
+    of the same template: the parsed document, and each section validated and built, keyed by
+    that section's table as given (``repr`` of the TOML data: exact floats, ints apart from
+    floats).  The controller is keyed by its table with its model resolved and, when it takes
+    its model from the arm (``bind``), by the arm's table too.  Every run is still validated:
+    only a table identical to one that validated before is taken from the store.  The built
+    objects are frozen, so loads share them.
+
+    Parameters
+    ----------
+    path : Path
+        The scenario file (its name and folder name the file in messages and anchor relative
+        paths); ``text`` is what is parsed, not read again.
+    text : str
+        The file's TOML text.
+    """
+
+    def __init__(self, path: Path, text: str):
+        self.path, self.text = Path(path), text
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ConfigError(f"{self.path.name}: not valid TOML: {err}") from None
+        bad = _find_bad_floats(data)
+        if bad:
+            line = _line_of(text, bad)
+            raise ConfigError(f"{self.path.name}{f' line {line}' if line else ''}: {bad} must be a finite number; "
+                              f"NaN and infinity are not allowed")
+        self._data = data
+        self._sections = {name: _Memo() for name in _MODEL_SECTIONS}
+        self._plants, self._controllers, self._bound, self._references = _Memo(), _Memo(), _Memo(), _Memo()
+        self._base_keys: dict[str, str] = {}
+
+    def document(self, overrides=()) -> dict:
+        """The parsed file with ``overrides`` applied; the template's own document stays as it was."""
+        data = dict(self._data)
+        owned: set = set()
+        for assignment in overrides:
+            if "=" in assignment:
+                _own_path(data, assignment.split("=", 1)[0], owned)
+            apply_override(data, assignment)
+        data.setdefault("id", self.path.stem)
+        return data
+
+    def load(self, overrides=None) -> LoadedScenario:
+        """The scenario with ``overrides`` (``KEY=VALUE`` texts) applied, validated and built."""
+        overrides = tuple(overrides or ())
+        data = self.document(overrides)
+        try:
+            config = self._validate(data)
+            plant_table = config.plant.table(self.path.parent)
+            plant_key = repr(plant_table)
+            plant = self._plant(config, plant_key)
+            controller = self._controller(config, plant, plant_table, plant_key)
+            reference = self._reference(config, data)
+        except NeuroarmError as err:
+            raise ConfigError(_where(self.path, self.text, str(err), overrides)) from None
+        return LoadedScenario(config=config, plant=plant, controller=controller, reference=reference,
+                              path=str(self.path), overrides=overrides)
+
+    def _key(self, data: dict, name: str) -> str:
+        """The store key of section ``name`` of ``data``: the repr of its table (computed once
+        for a section no override reached: it is still the template's own)."""
+        value = data[name]
+        if value is self._data.get(name):
+            key = self._base_keys.get(name)
+            if key is None:
+                key = self._base_keys[name] = repr(value)
+            return key
+        return repr(value)
+
+    def _validate(self, data: dict) -> Scenario:
+        # a section that validated before enters as its model (pydantic takes a model instance
+        # as it is); the others are validated in place, with their errors named as always
+        keys, given = {}, dict(data)
+        for name in _MODEL_SECTIONS:
+            if name in data:
+                keys[name] = self._key(data, name)
+                known = self._sections[name].get(keys[name])
+                if known is not None:
+                    given[name] = known
+        config = validate_model(Scenario, given)
+        for name, key in keys.items():
+            if given[name] is data[name]:
+                self._sections[name].put(key, getattr(config, name))
+        return config
+
+    def _plant(self, config: Scenario, key: str):
+        plant = self._plants.get(key)
+        if plant is None:
+            plant = config.plant.arm(self.path.parent)
+            self._plants.put(key, plant)
+        return plant
+
+    def _controller(self, config: Scenario, plant, plant_table: dict, plant_key: str):
+        table = _controller_table(config, self.path.parent, plant_table)
+        key = repr(table)
+        controller = self._controllers.get(key)
+        if controller is None:
+            controller = controller_from_dict(table)
+            self._controllers.put(key, controller)
+        if not _needs_plant(controller):
+            return controller
+        bound = self._bound.get((key, plant_key))
+        if bound is None:
+            bound = controller.bind(plant)
+            self._bound.put((key, plant_key), bound)
+        return bound
+
+    def _reference(self, config: Scenario, data: dict):
+        # the validated table is the given one (``[reference]`` is a table of any values)
+        key = self._key(data, "reference")
+        reference = self._references.get(key)
+        if reference is None:
+            reference = reference_from_dict(config.reference)
+            self._references.put(key, reference)
+        return reference

@@ -8,7 +8,6 @@ nested tables as ``table.key``), so a figure added to the metrics appears in stu
 
 from __future__ import annotations
 
-import hashlib
 import math
 import tempfile
 from dataclasses import dataclass
@@ -17,6 +16,9 @@ from pathlib import Path
 from neuroarm.errors import ConfigError, NeuroarmError
 
 _FILES: dict[tuple[str, str], Path] = {}
+_TEMPLATES: dict[tuple[str, str], object] = {}
+"""This process's copies of the scenario files its studies run, and their templates, by
+(file name, text)."""
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ class Source:
 
     def path(self) -> Path:
         """This process's copy of the scenario file (written once per process)."""
-        key = (self.name, hashlib.sha256(self.text.encode()).hexdigest())
+        key = (self.name, self.text)
         path = _FILES.get(key)
         if path is None or not path.is_file():
             folder = Path(tempfile.mkdtemp(prefix="neuroarm-study-"))
@@ -49,11 +51,23 @@ class Source:
             _FILES[key] = path
         return path
 
-    def load(self, overrides=()):
-        """The scenario with ``--set`` overrides applied (:func:`neuroarm.scenarios.load_scenario`)."""
-        from neuroarm.scenarios import load_scenario
+    def template(self):
+        """This process's :class:`~neuroarm.scenarios.loader.ScenarioTemplate` of the scenario
+        file: its text parsed once, and its sections kept as validated and built for the next
+        loads."""
+        from neuroarm.scenarios.loader import ScenarioTemplate
 
-        return load_scenario(self.path(), list(overrides))
+        path = self.path()
+        template = _TEMPLATES.get((self.name, self.text))
+        if template is None or template.path != path:
+            template = _TEMPLATES[(self.name, self.text)] = ScenarioTemplate(path, self.text)
+        return template
+
+    def load(self, overrides=()):
+        """The scenario with ``--set`` overrides applied: what
+        :func:`neuroarm.scenarios.load_scenario` gives for its file, reusing what the overrides
+        leave as in an earlier load of this process."""
+        return self.template().load(list(overrides))
 
     def check(self, overrides, assignments: list[str], given_as: str) -> None:
         """Load with a study's own ``assignments`` (one axis's keys) on top of ``overrides``.
