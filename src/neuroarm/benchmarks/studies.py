@@ -1,13 +1,21 @@
 """Speed of the study machinery: a sweep against ``simulate_batch``, and the Monte Carlo rate.
 
-- ``sweep_overhead_ratio``: wall time of ``neuroarm sweep`` (a Dask LocalCluster of one worker
-  per core, already started and warm; every run through ``run_scenario`` with its full log and
-  ``metrics.json`` figures; one Parquet file per chunk) over that of ``simulate_batch`` (final
-  states only, every core) for the same runs of ``baseline/ct-lewis-bench`` with the same
-  m2 ~ U[2.3, 4.0] kg.  The two are timed alternately, so a loaded machine hurts both alike.
+- ``sweep_overhead_ratio``: wall time of a sweep (:func:`neuroarm.studies.sweep.run_sweep` as
+  ``neuroarm sweep`` runs it: a Dask LocalCluster of one worker per core, started and warm;
+  every run through :func:`neuroarm.studies.runs.simulate_run` and its ``metrics.json``
+  figures; one Parquet file per chunk) over that of ``simulate_batch`` (final states only, on
+  as many threads as the cluster has workers) for the same runs: ``baseline/ct-lewis-bench``
+  with the arm's m2 ~ U[2.3, 4.0] kg and the controller's model of it held at its nominal
+  value (``simulate_batch`` changes the plant parameters only).  The two are timed
+  alternately, so a loaded machine hurts both alike.
 - ``monte_carlo_fig6b_runs_per_s``: runs per second of wall time of a sweep of
   ``kim-lewis-2000/fig6b`` over m2 (from 5 s to 12 s) ~ U[2.3, 6.0] kg, fc ~ U[0, 2] N m and the
   disturbance amplitude ~ U[0, 16] N m, and the projected wall time of 10,000 such runs.
+- ``*_engine_only``: the same figures with each run's log, and the figures computed from it,
+  taken out: the sweep wall less, per worker, what a run as a sweep makes it
+  (``simulate_run``) costs beyond its ``prepare`` and its compiled loop alone without a log
+  (``run_single`` keeping nothing but the final state), both timed in this process on a
+  sample of the same runs.  What a sweep costs once the figures are computed inside the loop.
 
 Needs the ``scale`` extra; without it ``run()`` returns nothing.
 """
@@ -23,9 +31,12 @@ from pathlib import Path
 import numpy as np
 
 SWEEP_WORKLOAD = "baseline/ct-lewis-bench"
+SWEEP_AXIS = "plant.m2=uniform(2.3,4.0)"
 MONTE_CARLO = "kim-lewis-2000/fig6b"
 MONTE_CARLO_AXES = ("plant.changes.0.value=uniform(2.3,6.0)", "plant.fc=uniform(0,2)",
                     "disturbance.0.amplitude,disturbance.1.amplitude=uniform(0,16)")
+SAMPLE = 20
+"""Runs of a sweep timed in this process for the engine-only projection."""
 
 
 def _timed_sweep(plan, client) -> float:
@@ -37,44 +48,129 @@ def _timed_sweep(plan, client) -> float:
         return time.perf_counter() - w
 
 
+def _warm_worker(plan) -> None:
+    from neuroarm.studies.sweep import run_chunk
+
+    run_chunk(plan, 0)
+
+
+def warm(client, plan) -> None:
+    """Load the plan's engine and scenario in every worker (one run of ``plan`` each)."""
+    from dataclasses import replace
+
+    client.run(_warm_worker, replace(plan, runs=1, chunk=1))
+
+
+def _problem(loaded, save_every: int | None = None):
+    from neuroarm.sim import prepare
+
+    s, cfg = loaded.config.sim, loaded.config
+    return prepare(loaded.plant, loaded.controller, loaded.reference, t_final=s.t_final, dt=s.dt, q0=s.q0,
+                   qd0=s.qd0, method=s.method, control_period=s.control_period,
+                   save_every=s.save_every if save_every is None else save_every, disturbance=cfg.disturbance,
+                   changes=cfg.plant.changes, bound=s.bound)
+
+
+def engine_only_s(problem) -> float:
+    """Wall time of ``problem``'s compiled loop alone: no log but the final state."""
+    from neuroarm.sim.simulate import METHODS
+
+    p = problem
+    eng = p.engine()
+    rows = p.n_steps // p.save_every + 2
+    logs = [np.empty(rows), np.empty((rows, p.nx)), np.empty((rows, 3 * p.n)), np.empty((rows, p.n)),
+            np.empty((rows, p.n)), np.empty((rows, p.n))]
+    x_stop, work = np.empty(p.nx), np.empty(eng.work_size(p.pp.size, p.nx, p.n))
+    w = time.perf_counter()
+    eng.run_single(p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps, p.save_every,
+                   p.control_every, METHODS[p.method], p.bound, *logs, x_stop, work)
+    return time.perf_counter() - w
+
+
+def per_run_split(plan, sample: int = SAMPLE) -> dict:
+    """Median walls per run, in this process, over the first ``sample`` runs of ``plan``: a run
+    as a sweep makes it (``simulate_run``), its ``prepare``, and its compiled loop alone
+    without a log (timed alternately)."""
+    from neuroarm.studies.runs import simulate_run
+
+    loads = [plan.source.load([*plan.sets, *plan.assignment(i).overrides()]) for i in range(min(sample, plan.n_runs))]
+    simulate_run(loads[0])
+    runs, prepares, engines = [], [], []
+    for sc in loads:
+        w = time.perf_counter()
+        simulate_run(sc)
+        runs.append(time.perf_counter() - w)
+        w = time.perf_counter()
+        problem = _problem(sc)
+        prepares.append(time.perf_counter() - w)
+        engines.append(engine_only_s(_problem(sc, save_every=problem.n_steps + 1)))
+    return {"run_s": statistics.median(runs), "prepare_s": statistics.median(prepares),
+            "engine_only_s": statistics.median(engines)}
+
+
+def engine_only_wall(wall: float, n_runs: int, workers: int, split: dict) -> float:
+    """``wall`` of a sweep with each run's log and figures from the log taken out: less, per
+    worker, a run's wall beyond its ``prepare`` and its loop without a log."""
+    return wall - n_runs * (split["run_s"] - split["prepare_s"] - split["engine_only_s"]) / workers
+
+
 def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     """Median walls of the sweep and of ``simulate_batch`` on the same ``n_runs`` draws of m2."""
     from neuroarm.plants import kernels as pk
     from neuroarm.scenarios import load_scenario
-    from neuroarm.sim import prepare, simulate_batch
+    from neuroarm.sim import simulate_batch
+    from neuroarm.studies.axes import value_text
+    from neuroarm.studies.cluster import worker_count
     from neuroarm.studies.sweep import make_plan
 
-    plan = make_plan(SWEEP_WORKLOAD, random=["plant.m2=uniform(2.3,4.0)"], runs=n_runs, seed=7)
-    m2 = np.array([plan.assignment(i).row()["plant.m2"] for i in range(n_runs)])
     sc = load_scenario(SWEEP_WORKLOAD)
-    s = sc.config.sim
-    problem = prepare(sc.plant, sc.controller, sc.reference, t_final=s.t_final, dt=s.dt, q0=s.q0, qd0=s.qd0,
-                      control_period=s.control_period, disturbance=sc.config.disturbance)
+    hold = (f"controller.model.m2={value_text(sc.controller.model.m2)}",)  # the batch varies the arm only
+    plan = make_plan(SWEEP_WORKLOAD, random=[SWEEP_AXIS], sets=hold, runs=n_runs, seed=7)
+    m2 = np.array([plan.assignment(i).row()["plant.m2"] for i in range(n_runs)])
+    problem = _problem(sc)
     pps = np.tile(problem.pp, (n_runs, 1))
     pps[:, pk.M2] = m2
-    simulate_batch(problem, pps[:2])
-    warm = make_plan(SWEEP_WORKLOAD, random=["plant.m2=uniform(2.3,4.0)"], runs=4, seed=8, chunk=1)
-    _timed_sweep(warm, client)  # every worker loads its engine
-    sweeps, batches = [], []
-    for _ in range(repeats):
-        w = time.perf_counter()
-        simulate_batch(problem, pps)
-        batches.append(time.perf_counter() - w)
-        sweeps.append(_timed_sweep(plan, client))
+    workers = worker_count(client)
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))
+    try:
+        simulate_batch(problem, pps[:2])
+        warm(client, plan)
+        sweeps, batches = [], []
+        for _ in range(repeats):
+            w = time.perf_counter()
+            simulate_batch(problem, pps)
+            batches.append(time.perf_counter() - w)
+            sweeps.append(_timed_sweep(plan, client))
+        batch_threads = numba.get_num_threads()
+    finally:
+        numba.set_num_threads(threads)
+    split = per_run_split(plan)
     sweep, batch = statistics.median(sweeps), statistics.median(batches)
+    engine_only = engine_only_wall(sweep, n_runs, workers, split)
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
-            "sweep_runs": n_runs}
+            "sweep_runs": n_runs, "batch_threads": batch_threads,
+            "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
+            "batch_run_ms_per_core": 1e3 * batch * batch_threads / n_runs,
+            "sweep_overhead_ratio_engine_only": engine_only / batch}
 
 
 def monte_carlo(client, n_runs: int) -> dict:
+    from neuroarm.studies.cluster import worker_count
     from neuroarm.studies.sweep import make_plan
 
-    warm = make_plan(MONTE_CARLO, random=MONTE_CARLO_AXES, runs=4, seed=1, chunk=1)
-    _timed_sweep(warm, client)
     plan = make_plan(MONTE_CARLO, random=MONTE_CARLO_AXES, runs=n_runs, seed=0)
+    warm(client, plan)
     wall = _timed_sweep(plan, client)
+    split = per_run_split(plan, sample=min(SAMPLE, 8))
+    engine_only = engine_only_wall(wall, n_runs, worker_count(client), split)
     return {"monte_carlo_fig6b_runs": n_runs, "monte_carlo_fig6b_runs_per_s": n_runs / wall,
-            "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs}
+            "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
+            "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],
+            "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"],
+            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * engine_only / n_runs}
 
 
 def run(quick: bool = False, *, sweep_runs: int | None = None, monte_carlo_runs: int | None = None) -> dict:

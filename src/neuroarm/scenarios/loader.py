@@ -293,6 +293,23 @@ class _Memo:
         self._items[key] = value
 
 
+def _model_as_arm(table: dict, plant, plant_key: str) -> dict:
+    """``table`` with the arm ``plant`` in place of a ``model`` table that is the arm's own
+    (``plant_key``: the repr of the table ``plant`` was validated from) when the controller's
+    ``model`` field validates a table into the arm's class and nothing else: the model would
+    be validated from the same table by the same class into an equal object."""
+    from neuroarm.config import _alternatives
+    from neuroarm.controllers.base import CONTROLLERS
+
+    model = table.get("model")
+    if not isinstance(model, dict) or repr(model) != plant_key:
+        return table
+    field = getattr(CONTROLLERS.get(table.get("type")), "model_fields", {}).get("model")
+    if field is None or [a for a in _alternatives(field.annotation) if a is not type(None)] != [type(plant)]:
+        return table
+    return {**table, "model": plant}
+
+
 # the sections of a scenario that are models of their own, validated once per distinct table
 _MODEL_SECTIONS = ("plant", "disturbance", "sim", "metrics")
 
@@ -400,7 +417,7 @@ class ScenarioTemplate:
         key = repr(table)
         controller = self._controllers.get(key)
         if controller is None:
-            controller = controller_from_dict(table)
+            controller = controller_from_dict(_model_as_arm(table, plant, plant_key))
             self._controllers.put(key, controller)
         if not _needs_plant(controller):
             return controller

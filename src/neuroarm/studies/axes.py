@@ -18,6 +18,7 @@ import math
 import re
 import zlib
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -162,7 +163,7 @@ class Axis:
     def __len__(self) -> int:
         return len(self.values)
 
-    @property
+    @cached_property
     def targets(self) -> tuple[tuple[str, float | None], ...]:
         """``(key, factor)`` of every key this axis sets (factor None: the value itself)."""
         return split_targets(self.option, self.text, self.key)

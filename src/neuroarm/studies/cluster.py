@@ -14,6 +14,20 @@ from contextlib import contextmanager
 from neuroarm.errors import ConfigError
 
 
+QUIET = {
+    # no statistical profiler sampling the workers' stacks every 10 ms
+    "distributed.worker.profile.enabled": False,
+    # the servers' watch on their own event loop, the system monitor (the dashboard's CPU and
+    # network figures) and the memory watch of each worker wake up less often: at Dask's
+    # defaults (20 ms, 500 ms, 100 ms) an idle two-worker cluster takes 8 % of a core, here 1.5 %
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+"""Settings of the embedded cluster (a cluster given by ``--scheduler`` keeps its own); with
+them no dashboard either (the scheduler's small HTTP server of health and metrics)."""
+
+
 def cpu_count() -> int:
     """The cores this process may run on."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
@@ -58,9 +72,7 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
         return
     import dask
 
-    # no dashboard (the scheduler's small HTTP server of health and metrics on a free local port),
-    # and no statistical profiler sampling the workers' stacks every 10 ms
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
+    with dask.config.set(QUIET):
         cluster = LocalCluster(n_workers=workers or cpu_count(), threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
                                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})

@@ -110,17 +110,25 @@ def flatten(metrics: dict, prefix: str = "") -> dict:
     return out
 
 
+def simulate_run(loaded):
+    """Simulate one run of a study: ``(result, metrics)`` of
+    :func:`neuroarm.scenarios.run_scenario` (a study keeps the figures, not the log)."""
+    from neuroarm.scenarios import run_scenario
+
+    return run_scenario(loaded)
+
+
 def run_metrics(source: Source, overrides) -> tuple[dict, dict | None]:
     """Run the scenario with ``overrides``; the flat row and the nested metrics (None if invalid).
 
     A configuration the loader refuses (a drawn mass below zero, a gain the design rejects) is
     the run's outcome, status ``invalid`` with the message, not the study's failure.
     """
-    from neuroarm.scenarios import check_expected, run_scenario
+    from neuroarm.scenarios import check_expected
 
     try:
         loaded = source.load(overrides)
-        _, metrics = run_scenario(loaded)
+        _, metrics = simulate_run(loaded)
     except NeuroarmError as err:
         return {"status": "invalid", "message": str(err)}, None
     row = flatten(metrics)

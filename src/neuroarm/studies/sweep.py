@@ -22,6 +22,7 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Callable
 
@@ -54,15 +55,15 @@ class SweepPlan:
     seed: int
     chunk: int
 
-    @property
+    @cached_property
     def grid_axes(self) -> tuple[Axis, ...]:
         return tuple(a for a in self.axes if a.kind != "random")
 
-    @property
+    @cached_property
     def random_axes(self) -> tuple[Axis, ...]:
         return tuple(a for a in self.axes if a.kind == "random")
 
-    @property
+    @cached_property
     def grid_shape(self) -> tuple[int, ...]:
         return tuple(len(a) for a in self.grid_axes)
 
@@ -264,9 +265,10 @@ def run_sweep(plan: SweepPlan, out, *, client=None, resume: bool = False,
     futures = {client.submit(run_chunk, plan_future, c, pure=False, key=f"neuroarm-sweep-chunk-{c}-{os.urandom(4).hex()}"): c
                for c in todo}
     try:
-        for future in as_completed(futures):
+        # the tables come with the completions (no round trip per chunk to fetch each one)
+        for future, table in as_completed(futures, with_results=True):
             c = futures[future]
-            write_chunk(out, c, future.result())
+            write_chunk(out, c, table)
             future.release()
             count += len(plan.chunk_runs(c))
             if progress:
