@@ -29,6 +29,16 @@ FIGURES: dict[str, tuple[str, str]] = {
     "monte_carlo_fig6b_runs": ("runs", "runs of the kim-lewis-2000/fig6b Monte Carlo (m2, fc, disturbance)"),
     "monte_carlo_fig6b_runs_per_s": ("runs/s", "its throughput on the local cluster"),
     "monte_carlo_fig6b_10000_projected_s": ("s", "projected wall time of 10,000 such runs"),
+    "batch_threads": ("threads", "threads of that simulate_batch (as many as the cluster has workers)"),
+    "batch_run_ms_per_core": ("ms", "simulate_batch wall per run and thread"),
+    "sweep_run_ms": ("ms", "one run of the sweep as it makes it (prepare, loop, log, metrics), in-process"),
+    "sweep_engine_only_run_ms": ("ms", "that run's compiled loop alone, logging nothing"),
+    "sweep_overhead_ratio_engine_only": ("", "sweep / simulate_batch with each run's log and figures from it "
+                                             "taken out"),
+    "monte_carlo_fig6b_run_ms": ("ms", "one run of the Monte Carlo as the sweep makes it, in-process"),
+    "monte_carlo_fig6b_engine_only_run_ms": ("ms", "that run's compiled loop alone, logging nothing"),
+    "monte_carlo_fig6b_10000_projected_engine_only_s": ("s", "10,000 runs with each run's log and figures from it "
+                                                             "taken out"),
     "paint_picture_1200x800_process_wall_s": ("s", "wall time of 'neuroarm paint' on a 1200 x 800 px line drawing, "
                                                    "new process"),
     "paint_picture_1200x800_peak_rss_mb": ("MB", "peak resident memory of that process"),
