@@ -30,6 +30,10 @@ def _require_scale() -> None:
         raise ConfigError(f"studies need {', '.join(missing)}: pip install 'neuroarm[scale]'")
 
 
+REFRESH_PER_S = 2
+"""Redraws of the progress bar per second (rich's default of 10 takes 2 % of a core from the runs)."""
+
+
 def _progress_bar(label: str):
     """A rich progress bar on stderr: runs done, runs per second and time left."""
     from rich.console import Console
@@ -44,7 +48,7 @@ def _progress_bar(label: str):
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), Rate(),
                     TimeElapsedColumn(), TextColumn("left"), TimeRemainingColumn(),
-                    console=Console(stderr=True), disable=not sys.stderr.isatty())
+                    console=Console(stderr=True), disable=not sys.stderr.isatty(), refresh_per_second=REFRESH_PER_S)
 
 
 class _Tracker:
