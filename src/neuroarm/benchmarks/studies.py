@@ -14,8 +14,10 @@
 - ``*_engine_only``: the same figures with each run's log, and the figures computed from it,
   taken out: the sweep wall less, per worker, what a run as a sweep makes it
   (``simulate_run``) costs beyond its ``prepare`` and its compiled loop alone without a log
-  (``run_single`` keeping nothing but the final state), both timed in this process on a
-  sample of the same runs.  What a sweep costs once the figures are computed inside the loop.
+  (``run_single`` keeping nothing but the final state), timed in this process on a sample of
+  the same runs and scaled by how much slower the loop ran at the time of the sweep with every
+  core busy (``simulate_batch`` wall per run and thread over the loop alone in this process).
+  What a sweep costs once the figures are computed inside the loop.
 
 Needs the ``scale`` extra; without it ``run()`` returns nothing.
 """
@@ -108,17 +110,35 @@ def per_run_split(plan, sample: int = SAMPLE) -> dict:
             "engine_only_s": statistics.median(engines)}
 
 
-def engine_only_wall(wall: float, n_runs: int, workers: int, split: dict) -> float:
-    """``wall`` of a sweep with each run's log and figures from the log taken out: less, per
-    worker, a run's wall beyond its ``prepare`` and its loop without a log."""
-    return wall - n_runs * (split["run_s"] - split["prepare_s"] - split["engine_only_s"]) / workers
+def engine_only_wall(wall: float, n_runs: int, workers: int, split: dict, slowdown: float) -> float:
+    """``wall`` of a sweep with each run's log, and the figures computed from it, taken out:
+    less, per worker, a run's wall beyond its ``prepare`` and its loop without a log, times
+    ``slowdown`` (how much slower the loop ran with every core busy, at the time of the sweep,
+    than alone in this process: ``simulate_batch`` wall per run and thread over the loop alone)."""
+    removable = split["run_s"] - split["prepare_s"] - split["engine_only_s"]
+    return wall - n_runs * removable * slowdown / workers
+
+
+def _batch_wall(problem, pps: np.ndarray, threads: int) -> float:
+    """Wall time of ``simulate_batch(problem, pps)`` on ``threads`` threads."""
+    import numba
+
+    from neuroarm.sim import simulate_batch
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        w = time.perf_counter()
+        simulate_batch(problem, pps)
+        return time.perf_counter() - w
+    finally:
+        numba.set_num_threads(before)
 
 
 def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     """Median walls of the sweep and of ``simulate_batch`` on the same ``n_runs`` draws of m2."""
     from neuroarm.plants import kernels as pk
     from neuroarm.scenarios import load_scenario
-    from neuroarm.sim import simulate_batch
     from neuroarm.studies.axes import value_text
     from neuroarm.studies.cluster import worker_count
     from neuroarm.studies.sweep import make_plan
@@ -126,34 +146,23 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     sc = load_scenario(SWEEP_WORKLOAD)
     hold = (f"controller.model.m2={value_text(sc.controller.model.m2)}",)  # the batch varies the arm only
     plan = make_plan(SWEEP_WORKLOAD, random=[SWEEP_AXIS], sets=hold, runs=n_runs, seed=7)
-    m2 = np.array([plan.assignment(i).row()["plant.m2"] for i in range(n_runs)])
     problem = _problem(sc)
     pps = np.tile(problem.pp, (n_runs, 1))
-    pps[:, pk.M2] = m2
+    pps[:, pk.M2] = [plan.assignment(i).row()["plant.m2"] for i in range(n_runs)]
     workers = worker_count(client)
-    import numba
-
-    threads = numba.get_num_threads()
-    numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))
-    try:
-        simulate_batch(problem, pps[:2])
-        warm(client, plan)
-        sweeps, batches = [], []
-        for _ in range(repeats):
-            w = time.perf_counter()
-            simulate_batch(problem, pps)
-            batches.append(time.perf_counter() - w)
-            sweeps.append(_timed_sweep(plan, client))
-        batch_threads = numba.get_num_threads()
-    finally:
-        numba.set_num_threads(threads)
+    _batch_wall(problem, pps[:2], workers)
+    warm(client, plan)
+    sweeps, batches = [], []
+    for _ in range(repeats):
+        batches.append(_batch_wall(problem, pps, workers))
+        sweeps.append(_timed_sweep(plan, client))
     split = per_run_split(plan)
     sweep, batch = statistics.median(sweeps), statistics.median(batches)
-    engine_only = engine_only_wall(sweep, n_runs, workers, split)
+    per_run_thread = batch * workers / n_runs
+    engine_only = engine_only_wall(sweep, n_runs, workers, split, per_run_thread / split["engine_only_s"])
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
-            "sweep_runs": n_runs, "batch_threads": batch_threads,
+            "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * per_run_thread,
             "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "batch_run_ms_per_core": 1e3 * batch * batch_threads / n_runs,
             "sweep_overhead_ratio_engine_only": engine_only / batch}
 
 
@@ -162,10 +171,13 @@ def monte_carlo(client, n_runs: int) -> dict:
     from neuroarm.studies.sweep import make_plan
 
     plan = make_plan(MONTE_CARLO, random=MONTE_CARLO_AXES, runs=n_runs, seed=0)
+    workers = worker_count(client)
     warm(client, plan)
     wall = _timed_sweep(plan, client)
     split = per_run_split(plan, sample=min(SAMPLE, 8))
-    engine_only = engine_only_wall(wall, n_runs, worker_count(client), split)
+    nominal = _problem(plan.source.load(plan.sets))
+    gauge = _batch_wall(nominal, np.tile(nominal.pp, (4 * workers, 1)), workers) / 4
+    engine_only = engine_only_wall(wall, n_runs, workers, split, gauge / split["engine_only_s"])
     return {"monte_carlo_fig6b_runs": n_runs, "monte_carlo_fig6b_runs_per_s": n_runs / wall,
             "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
             "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections import OrderedDict
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -281,7 +282,7 @@ class _Memo:
     """A bounded ``key -> object`` store; the oldest entry goes first when full."""
 
     def __init__(self, size: int = 256):
-        self._items: dict = {}
+        self._items: OrderedDict = OrderedDict()
         self._size = size
 
     def get(self, key):
@@ -289,7 +290,7 @@ class _Memo:
 
     def put(self, key, value) -> None:
         if len(self._items) >= self._size:
-            del self._items[next(iter(self._items))]
+            self._items.popitem(last=False)
         self._items[key] = value
 
 
@@ -324,7 +325,8 @@ class ScenarioTemplate:
     floats).  The controller is keyed by its table with its model resolved and, when it takes
     its model from the arm (``bind``), by the arm's table too.  Every run is still validated:
     only a table identical to one that validated before is taken from the store.  The built
-    objects are frozen, so loads share them.
+    objects are frozen, so loads share them; a file a table names (a URDF) is read when that
+    table is first built.
 
     Parameters
     ----------
