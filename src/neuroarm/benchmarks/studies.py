@@ -11,6 +11,9 @@
 - ``monte_carlo_fig6b_runs_per_s``: runs per second of wall time of a sweep of
   ``kim-lewis-2000/fig6b`` over m2 (from 5 s to 12 s) ~ U[2.3, 6.0] kg, fc ~ U[0, 2] N m and the
   disturbance amplitude ~ U[0, 16] N m, and the projected wall time of 10,000 such runs.
+- ``*_loop_share``: the time the sweep's runs spent inside the compiled loop (their
+  ``run_wall_time_s``, summed over the workers) over the workers' wall time; the rest is the
+  sweep's overhead (scenario loading, packing, the log, the metrics, Dask, Parquet).
 - ``*_engine_only``: the same figures with each run's log, and the figures computed from it,
   taken out: the sweep wall less, per worker, what a run as a sweep makes it
   (``simulate_run``) costs beyond its ``prepare`` and its compiled loop alone without a log
@@ -41,13 +44,25 @@ SAMPLE = 20
 """Runs of a sweep timed in this process for the engine-only projection."""
 
 
-def _timed_sweep(plan, client) -> float:
+def _loop_time():
+    from neuroarm.studies.runs import loop_time
+
+    return loop_time(reset=True)
+
+
+def _timed_sweep(plan, client, loops: list | None = None) -> float:
+    """Wall time of ``plan`` swept on ``client``; appends to ``loops`` the time its runs spent
+    inside the compiled loop (summed over the workers)."""
     from neuroarm.studies.sweep import run_sweep
 
+    client.run(_loop_time)
     with tempfile.TemporaryDirectory() as folder:
         w = time.perf_counter()
         run_sweep(plan, Path(folder) / "s", client=client)
-        return time.perf_counter() - w
+        wall = time.perf_counter() - w
+    if loops is not None:
+        loops.append(sum(s for s, _ in client.run(_loop_time).values()))
+    return wall
 
 
 def _warm_worker(plan) -> None:
@@ -152,10 +167,10 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     workers = worker_count(client)
     _batch_wall(problem, pps[:2], workers)
     warm(client, plan)
-    sweeps, batches = [], []
+    sweeps, batches, loops = [], [], []
     for _ in range(repeats):
         batches.append(_batch_wall(problem, pps, workers))
-        sweeps.append(_timed_sweep(plan, client))
+        sweeps.append(_timed_sweep(plan, client, loops))
     split = per_run_split(plan)
     sweep, batch = statistics.median(sweeps), statistics.median(batches)
     per_run_thread = batch * workers / n_runs
@@ -163,7 +178,8 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
             "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * per_run_thread,
             "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "sweep_overhead_ratio_engine_only": engine_only / batch}
+            "sweep_overhead_ratio_engine_only": engine_only / batch,
+            "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(loops, sweeps))}
 
 
 def monte_carlo(client, n_runs: int) -> dict:
@@ -173,7 +189,8 @@ def monte_carlo(client, n_runs: int) -> dict:
     plan = make_plan(MONTE_CARLO, random=MONTE_CARLO_AXES, runs=n_runs, seed=0)
     workers = worker_count(client)
     warm(client, plan)
-    wall = _timed_sweep(plan, client)
+    loops = []
+    wall = _timed_sweep(plan, client, loops)
     split = per_run_split(plan, sample=min(SAMPLE, 8))
     nominal = _problem(plan.source.load(plan.sets))
     gauge = _batch_wall(nominal, np.tile(nominal.pp, (4 * workers, 1)), workers) / 4
@@ -182,7 +199,8 @@ def monte_carlo(client, n_runs: int) -> dict:
             "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
             "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],
             "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * engine_only / n_runs}
+            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * engine_only / n_runs,
+            "monte_carlo_fig6b_loop_share": loops[0] / (workers * wall)}
 
 
 def run(quick: bool = False, *, sweep_runs: int | None = None, monte_carlo_runs: int | None = None) -> dict:

@@ -110,6 +110,18 @@ def flatten(metrics: dict, prefix: str = "") -> dict:
     return out
 
 
+_LOOP = {"s": 0.0, "runs": 0}
+
+
+def loop_time(reset: bool = False) -> tuple[float, int]:
+    """Wall time this process's study runs spent inside the compiled loop (the sum of their
+    ``run_wall_time_s``), s, and how many runs, since the process started or the last reset."""
+    out = (_LOOP["s"], _LOOP["runs"])
+    if reset:
+        _LOOP.update(s=0.0, runs=0)
+    return out
+
+
 def simulate_run(loaded):
     """Simulate one run of a study: ``(result, metrics)`` of
     :func:`neuroarm.scenarios.run_scenario` (a study keeps the figures, not the log)."""
@@ -128,9 +140,11 @@ def run_metrics(source: Source, overrides) -> tuple[dict, dict | None]:
 
     try:
         loaded = source.load(overrides)
-        _, metrics = simulate_run(loaded)
+        result, metrics = simulate_run(loaded)
     except NeuroarmError as err:
         return {"status": "invalid", "message": str(err)}, None
+    _LOOP["s"] += result.meta.get("run_wall_time_s", 0.0)
+    _LOOP["runs"] += 1
     row = flatten(metrics)
     expected = loaded.config.expected
     row["within_bands"] = bool(expected) and not check_expected(metrics, expected)
