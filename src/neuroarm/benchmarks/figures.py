@@ -35,6 +35,7 @@ FIGURES: dict[str, tuple[str, str]] = {
     "sweep_engine_only_run_ms": ("ms", "that run's compiled loop alone, logging nothing"),
     "sweep_overhead_ratio_engine_only": ("", "sweep / simulate_batch with each run's log and figures from it "
                                              "taken out"),
+    "sweep_cpu_ratio": ("", "CPU time of the sweep (client, scheduler, workers) / that of simulate_batch"),
     "sweep_loop_share": ("", "share of the workers' wall time the sweep's runs spent inside the compiled loop"),
     "monte_carlo_fig6b_loop_share": ("", "the same share in the Monte Carlo"),
     "monte_carlo_fig6b_run_ms": ("ms", "one run of the Monte Carlo as the sweep makes it, in-process"),

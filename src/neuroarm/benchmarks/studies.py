@@ -11,6 +11,9 @@
 - ``monte_carlo_fig6b_runs_per_s``: runs per second of wall time of a sweep of
   ``kim-lewis-2000/fig6b`` over m2 (from 5 s to 12 s) ~ U[2.3, 6.0] kg, fc ~ U[0, 2] N m and the
   disturbance amplitude ~ U[0, 16] N m, and the projected wall time of 10,000 such runs.
+- ``sweep_cpu_ratio``: the CPU time of the sweep (this process with the scheduler, and the
+  workers) over that of ``simulate_batch``: less sensitive than the walls to what else the
+  machine runs.
 - ``*_loop_share``: the time the sweep's runs spent inside the compiled loop (their
   ``run_wall_time_s``, summed over the workers) over the workers' wall time; the rest is the
   sweep's overhead (scenario loading, packing, the log, the metrics, Dask, Parquet).
@@ -18,9 +21,9 @@
   taken out: the sweep wall less, per worker, what a run as a sweep makes it
   (``simulate_run``) costs beyond its ``prepare`` and its compiled loop alone without a log
   (``run_single`` keeping nothing but the final state), timed in this process on a sample of
-  the same runs and scaled by how much slower the loop ran at the time of the sweep with every
-  core busy (``simulate_batch`` wall per run and thread over the loop alone in this process).
-  What a sweep costs once the figures are computed inside the loop.
+  the same runs and scaled by how much slower the sweep's own loops ran than the same loops
+  here (a loaded machine slows both).  What a sweep costs once the figures are computed
+  inside the loop.
 
 Needs the ``scale`` extra; without it ``run()`` returns nothing.
 """
@@ -47,21 +50,24 @@ SAMPLE = 20
 def _loop_time():
     from neuroarm.studies.runs import loop_time
 
-    return loop_time(reset=True)
+    return loop_time(reset=True)[0], time.process_time()
 
 
-def _timed_sweep(plan, client, loops: list | None = None) -> float:
-    """Wall time of ``plan`` swept on ``client``; appends to ``loops`` the time its runs spent
-    inside the compiled loop (summed over the workers)."""
+def _timed_sweep(plan, client, record: dict | None = None) -> float:
+    """Wall time of ``plan`` swept on ``client``; appends to ``record["loop"]`` the time its runs
+    spent inside the compiled loop and to ``record["cpu"]`` the CPU time it took, this process
+    (client, scheduler) and the workers together."""
     from neuroarm.studies.sweep import run_sweep
 
-    client.run(_loop_time)
+    before = client.run(_loop_time)
     with tempfile.TemporaryDirectory() as folder:
-        w = time.perf_counter()
+        cpu, w = time.process_time(), time.perf_counter()
         run_sweep(plan, Path(folder) / "s", client=client)
-        wall = time.perf_counter() - w
-    if loops is not None:
-        loops.append(sum(s for s, _ in client.run(_loop_time).values()))
+        wall, cpu = time.perf_counter() - w, time.process_time() - cpu
+    after = client.run(_loop_time)
+    if record is not None:
+        record.setdefault("loop", []).append(sum(loop for loop, _ in after.values()))
+        record.setdefault("cpu", []).append(cpu + sum(after[k][1] - before[k][1] for k in after))
     return wall
 
 
@@ -112,30 +118,32 @@ def per_run_split(plan, sample: int = SAMPLE) -> dict:
 
     loads = [plan.source.load([*plan.sets, *plan.assignment(i).overrides()]) for i in range(min(sample, plan.n_runs))]
     simulate_run(loads[0])
-    runs, prepares, engines = [], [], []
+    runs, loops, prepares, engines = [], [], [], []
     for sc in loads:
         w = time.perf_counter()
-        simulate_run(sc)
+        result, _ = simulate_run(sc)
         runs.append(time.perf_counter() - w)
+        loops.append(result.meta["run_wall_time_s"])
         w = time.perf_counter()
         problem = _problem(sc)
         prepares.append(time.perf_counter() - w)
         engines.append(engine_only_s(_problem(sc, save_every=problem.n_steps + 1)))
-    return {"run_s": statistics.median(runs), "prepare_s": statistics.median(prepares),
-            "engine_only_s": statistics.median(engines)}
+    return {"run_s": statistics.median(runs), "loop_s": statistics.median(loops),
+            "prepare_s": statistics.median(prepares), "engine_only_s": statistics.median(engines)}
 
 
-def engine_only_wall(wall: float, n_runs: int, workers: int, split: dict, slowdown: float) -> float:
+def engine_only_wall(wall: float, loop: float, n_runs: int, workers: int, split: dict) -> float:
     """``wall`` of a sweep with each run's log, and the figures computed from it, taken out:
-    less, per worker, a run's wall beyond its ``prepare`` and its loop without a log, times
-    ``slowdown`` (how much slower the loop ran with every core busy, at the time of the sweep,
-    than alone in this process: ``simulate_batch`` wall per run and thread over the loop alone)."""
+    less, per worker, a run's wall beyond its ``prepare`` and its loop without a log (``split``,
+    measured in this process), scaled by how much slower the sweep's own loops ran (``loop``:
+    their summed ``run_wall_time_s``) than the same loops here."""
     removable = split["run_s"] - split["prepare_s"] - split["engine_only_s"]
+    slowdown = loop / n_runs / split["loop_s"]
     return wall - n_runs * removable * slowdown / workers
 
 
-def _batch_wall(problem, pps: np.ndarray, threads: int) -> float:
-    """Wall time of ``simulate_batch(problem, pps)`` on ``threads`` threads."""
+def _batch(problem, pps: np.ndarray, threads: int) -> tuple[float, float]:
+    """Wall and CPU time of ``simulate_batch(problem, pps)`` on ``threads`` threads."""
     import numba
 
     from neuroarm.sim import simulate_batch
@@ -143,9 +151,9 @@ def _batch_wall(problem, pps: np.ndarray, threads: int) -> float:
     before = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     try:
-        w = time.perf_counter()
+        cpu, w = time.process_time(), time.perf_counter()
         simulate_batch(problem, pps)
-        return time.perf_counter() - w
+        return time.perf_counter() - w, time.process_time() - cpu
     finally:
         numba.set_num_threads(before)
 
@@ -165,21 +173,23 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     pps = np.tile(problem.pp, (n_runs, 1))
     pps[:, pk.M2] = [plan.assignment(i).row()["plant.m2"] for i in range(n_runs)]
     workers = worker_count(client)
-    _batch_wall(problem, pps[:2], workers)
+    _batch(problem, pps[:2], workers)
     warm(client, plan)
-    sweeps, batches, loops = [], [], []
+    sweeps, batches, record = [], [], {}
     for _ in range(repeats):
-        batches.append(_batch_wall(problem, pps, workers))
-        sweeps.append(_timed_sweep(plan, client, loops))
+        batches.append(_batch(problem, pps, workers))
+        sweeps.append(_timed_sweep(plan, client, record))
     split = per_run_split(plan)
-    sweep, batch = statistics.median(sweeps), statistics.median(batches)
+    sweep, batch = statistics.median(sweeps), statistics.median(wall for wall, _ in batches)
     per_run_thread = batch * workers / n_runs
-    engine_only = engine_only_wall(sweep, n_runs, workers, split, per_run_thread / split["engine_only_s"])
+    engine_only = statistics.median(engine_only_wall(wall, loop, n_runs, workers, split)
+                                    for wall, loop in zip(sweeps, record["loop"]))
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
+            "sweep_cpu_ratio": statistics.median(c / b for c, (_, b) in zip(record["cpu"], batches)),
             "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * per_run_thread,
             "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
             "sweep_overhead_ratio_engine_only": engine_only / batch,
-            "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(loops, sweeps))}
+            "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(record["loop"], sweeps))}
 
 
 def monte_carlo(client, n_runs: int) -> dict:
@@ -189,18 +199,16 @@ def monte_carlo(client, n_runs: int) -> dict:
     plan = make_plan(MONTE_CARLO, random=MONTE_CARLO_AXES, runs=n_runs, seed=0)
     workers = worker_count(client)
     warm(client, plan)
-    loops = []
-    wall = _timed_sweep(plan, client, loops)
+    record = {}
+    wall = _timed_sweep(plan, client, record)
     split = per_run_split(plan, sample=min(SAMPLE, 8))
-    nominal = _problem(plan.source.load(plan.sets))
-    gauge = _batch_wall(nominal, np.tile(nominal.pp, (4 * workers, 1)), workers) / 4
-    engine_only = engine_only_wall(wall, n_runs, workers, split, gauge / split["engine_only_s"])
+    engine_only = engine_only_wall(wall, record["loop"][0], n_runs, workers, split)
     return {"monte_carlo_fig6b_runs": n_runs, "monte_carlo_fig6b_runs_per_s": n_runs / wall,
             "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
             "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],
             "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"],
             "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * engine_only / n_runs,
-            "monte_carlo_fig6b_loop_share": loops[0] / (workers * wall)}
+            "monte_carlo_fig6b_loop_share": record["loop"][0] / (workers * wall)}
 
 
 def run(quick: bool = False, *, sweep_runs: int | None = None, monte_carlo_runs: int | None = None) -> dict:
