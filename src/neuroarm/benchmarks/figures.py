@@ -33,15 +33,16 @@ FIGURES: dict[str, tuple[str, str]] = {
     "batch_run_ms_per_core": ("ms", "simulate_batch wall per run and thread"),
     "sweep_run_ms": ("ms", "one run of the sweep as it makes it (prepare, loop, log, metrics), in-process"),
     "sweep_engine_only_run_ms": ("ms", "that run's compiled loop alone, logging nothing"),
-    "sweep_overhead_ratio_engine_only": ("", "sweep / simulate_batch with each run's log and figures from it "
-                                             "taken out"),
+    "sweep_wall_engine_only_s": ("s", "the same sweep with each run's log cut to its first and last state"),
+    "sweep_overhead_ratio_engine_only": ("", "that sweep / simulate_batch (no rows kept, as with figures computed "
+                                             "in the loop)"),
     "sweep_cpu_ratio": ("", "CPU time of the sweep (client, scheduler, workers) / that of simulate_batch"),
     "sweep_loop_share": ("", "share of the workers' wall time the sweep's runs spent inside the compiled loop"),
     "monte_carlo_fig6b_loop_share": ("", "the same share in the Monte Carlo"),
     "monte_carlo_fig6b_run_ms": ("ms", "one run of the Monte Carlo as the sweep makes it, in-process"),
     "monte_carlo_fig6b_engine_only_run_ms": ("ms", "that run's compiled loop alone, logging nothing"),
-    "monte_carlo_fig6b_10000_projected_engine_only_s": ("s", "10,000 runs with each run's log and figures from it "
-                                                             "taken out"),
+    "monte_carlo_fig6b_10000_projected_engine_only_s": ("s", "10,000 such runs with each run's log cut to its first "
+                                                             "and last state"),
     "paint_picture_1200x800_process_wall_s": ("s", "wall time of 'neuroarm paint' on a 1200 x 800 px line drawing, "
                                                    "new process"),
     "paint_picture_1200x800_peak_rss_mb": ("MB", "peak resident memory of that process"),

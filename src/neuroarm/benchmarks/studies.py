@@ -17,13 +17,12 @@
 - ``*_loop_share``: the time the sweep's runs spent inside the compiled loop (their
   ``run_wall_time_s``, summed over the workers) over the workers' wall time; the rest is the
   sweep's overhead (scenario loading, packing, the log, the metrics, Dask, Parquet).
-- ``*_engine_only``: the same figures with each run's log, and the figures computed from it,
-  taken out: the sweep wall less, per worker, what a run as a sweep makes it
-  (``simulate_run``) costs beyond its ``prepare`` and its compiled loop alone without a log
-  (``run_single`` keeping nothing but the final state), timed in this process on a sample of
-  the same runs and scaled by how much slower the sweep's own loops ran than the same loops
-  here (a loaded machine slows both).  What a sweep costs once the figures are computed
-  inside the loop.
+- ``*_engine_only``: the same sweeps with each run's log cut to its first and last state
+  (``sim.save_every`` past the horizon, the metric windows over the whole run), measured the
+  same way: what a sweep costs once the figures are computed inside the compiled loop and no
+  row is kept (the figures of these runs, from two rows, are not the runs' own).
+- ``*_run_ms``: one run as the sweep makes it (``simulate_run``: packing, loop, log, metrics)
+  and its compiled loop alone without a log, in this process.
 
 Needs the ``scale`` extra; without it ``run()`` returns nothing.
 """
@@ -34,9 +33,12 @@ import importlib.util
 import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+
+from neuroarm.studies.axes import value_text
 
 SWEEP_WORKLOAD = "baseline/ct-lewis-bench"
 SWEEP_AXIS = "plant.m2=uniform(2.3,4.0)"
@@ -79,8 +81,6 @@ def _warm_worker(plan) -> None:
 
 def warm(client, plan) -> None:
     """Load the plan's engine and scenario in every worker (one run of ``plan`` each)."""
-    from dataclasses import replace
-
     client.run(_warm_worker, replace(plan, runs=1, chunk=1))
 
 
@@ -112,34 +112,28 @@ def engine_only_s(problem) -> float:
 
 def per_run_split(plan, sample: int = SAMPLE) -> dict:
     """Median walls per run, in this process, over the first ``sample`` runs of ``plan``: a run
-    as a sweep makes it (``simulate_run``), its ``prepare``, and its compiled loop alone
-    without a log (timed alternately)."""
+    as a sweep makes it (``simulate_run``) and its compiled loop alone without a log (timed
+    alternately)."""
     from neuroarm.studies.runs import simulate_run
 
     loads = [plan.source.load([*plan.sets, *plan.assignment(i).overrides()]) for i in range(min(sample, plan.n_runs))]
     simulate_run(loads[0])
-    runs, loops, prepares, engines = [], [], [], []
+    runs, engines = [], []
     for sc in loads:
         w = time.perf_counter()
-        result, _ = simulate_run(sc)
+        simulate_run(sc)
         runs.append(time.perf_counter() - w)
-        loops.append(result.meta["run_wall_time_s"])
-        w = time.perf_counter()
-        problem = _problem(sc)
-        prepares.append(time.perf_counter() - w)
-        engines.append(engine_only_s(_problem(sc, save_every=problem.n_steps + 1)))
-    return {"run_s": statistics.median(runs), "loop_s": statistics.median(loops),
-            "prepare_s": statistics.median(prepares), "engine_only_s": statistics.median(engines)}
+        engines.append(engine_only_s(_problem(sc, save_every=_problem(sc).n_steps + 1)))
+    return {"run_s": statistics.median(runs), "engine_only_s": statistics.median(engines)}
 
 
-def engine_only_wall(wall: float, loop: float, n_runs: int, workers: int, split: dict) -> float:
-    """``wall`` of a sweep with each run's log, and the figures computed from it, taken out:
-    less, per worker, a run's wall beyond its ``prepare`` and its loop without a log (``split``,
-    measured in this process), scaled by how much slower the sweep's own loops ran (``loop``:
-    their summed ``run_wall_time_s``) than the same loops here."""
-    removable = split["run_s"] - split["prepare_s"] - split["engine_only_s"]
-    slowdown = loop / n_runs / split["loop_s"]
-    return wall - n_runs * removable * slowdown / workers
+def without_log(plan):
+    """The overrides that cut the runs of ``plan`` to their first and last logged state."""
+    loaded = plan.source.load(plan.sets)
+    s = loaded.config.sim
+    horizon = value_text(s.t_final)
+    return (f"sim.save_every={round(s.t_final / s.dt) + 1}", f"metrics.rms_window=[0, {horizon}]",
+            f"metrics.max_window=[0, {horizon}]")
 
 
 def _batch(problem, pps: np.ndarray, threads: int) -> tuple[float, float]:
@@ -162,7 +156,6 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     """Median walls of the sweep and of ``simulate_batch`` on the same ``n_runs`` draws of m2."""
     from neuroarm.plants import kernels as pk
     from neuroarm.scenarios import load_scenario
-    from neuroarm.studies.axes import value_text
     from neuroarm.studies.cluster import worker_count
     from neuroarm.studies.sweep import make_plan
 
@@ -175,21 +168,21 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     workers = worker_count(client)
     _batch(problem, pps[:2], workers)
     warm(client, plan)
-    sweeps, batches, record = [], [], {}
+    bare = replace(plan, sets=(*plan.sets, *without_log(plan)))
+    sweeps, bares, batches, record = [], [], [], {}
     for _ in range(repeats):
         batches.append(_batch(problem, pps, workers))
         sweeps.append(_timed_sweep(plan, client, record))
+        bares.append(_timed_sweep(bare, client))
     split = per_run_split(plan)
     sweep, batch = statistics.median(sweeps), statistics.median(wall for wall, _ in batches)
-    per_run_thread = batch * workers / n_runs
-    engine_only = statistics.median(engine_only_wall(wall, loop, n_runs, workers, split)
-                                    for wall, loop in zip(sweeps, record["loop"]))
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
             "sweep_cpu_ratio": statistics.median(c / b for c, (_, b) in zip(record["cpu"], batches)),
-            "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * per_run_thread,
+            "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * batch * workers / n_runs,
+            "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(record["loop"], sweeps)),
             "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "sweep_overhead_ratio_engine_only": engine_only / batch,
-            "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(record["loop"], sweeps))}
+            "sweep_wall_engine_only_s": statistics.median(bares),
+            "sweep_overhead_ratio_engine_only": statistics.median(bares) / batch}
 
 
 def monte_carlo(client, n_runs: int) -> dict:
@@ -201,14 +194,14 @@ def monte_carlo(client, n_runs: int) -> dict:
     warm(client, plan)
     record = {}
     wall = _timed_sweep(plan, client, record)
+    bare = _timed_sweep(replace(plan, sets=(*plan.sets, *without_log(plan))), client)
     split = per_run_split(plan, sample=min(SAMPLE, 8))
-    engine_only = engine_only_wall(wall, record["loop"][0], n_runs, workers, split)
     return {"monte_carlo_fig6b_runs": n_runs, "monte_carlo_fig6b_runs_per_s": n_runs / wall,
             "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
+            "monte_carlo_fig6b_loop_share": record["loop"][0] / (workers * wall),
             "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],
             "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * engine_only / n_runs,
-            "monte_carlo_fig6b_loop_share": record["loop"][0] / (workers * wall)}
+            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * bare / n_runs}
 
 
 def run(quick: bool = False, *, sweep_runs: int | None = None, monte_carlo_runs: int | None = None) -> dict:
