@@ -339,6 +339,7 @@ class ScenarioTemplate:
 
     def __init__(self, path: Path, text: str):
         self.path, self.text = Path(path), text
+        self._base_dir = self.path.parent
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as err:
@@ -370,7 +371,7 @@ class ScenarioTemplate:
         data = self.document(overrides)
         try:
             config = self._validate(data)
-            plant_table = config.plant.table(self.path.parent)
+            plant_table = config.plant.table(self._base_dir)
             plant_key = repr(plant_table)
             plant = self._plant(config, plant_key)
             controller = self._controller(config, plant, plant_table, plant_key)
@@ -410,12 +411,12 @@ class ScenarioTemplate:
     def _plant(self, config: Scenario, key: str):
         plant = self._plants.get(key)
         if plant is None:
-            plant = config.plant.arm(self.path.parent)
+            plant = config.plant.arm(self._base_dir)
             self._plants.put(key, plant)
         return plant
 
     def _controller(self, config: Scenario, plant, plant_table: dict, plant_key: str):
-        table = _controller_table(config, self.path.parent, plant_table)
+        table = _controller_table(config, self._base_dir, plant_table)
         key = repr(table)
         controller = self._controllers.get(key)
         if controller is None:
