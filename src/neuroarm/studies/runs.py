@@ -124,10 +124,11 @@ def loop_time(reset: bool = False) -> tuple[float, int]:
 
 def simulate_run(loaded):
     """Simulate one run of a study: ``(result, metrics)`` of
-    :func:`neuroarm.scenarios.run_scenario` (a study keeps the figures, not the log)."""
+    :func:`neuroarm.scenarios.run_scenario` with no rows stored: a study keeps the figures,
+    accumulated in the compiled loop, which equal those of a logged run bit for bit."""
     from neuroarm.scenarios import run_scenario
 
-    return run_scenario(loaded)
+    return run_scenario(loaded, keep_logs=False)
 
 
 def run_metrics(source: Source, overrides) -> tuple[dict, dict | None]:
