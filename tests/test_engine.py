@@ -109,6 +109,24 @@ def test_compiled_runs_are_bit_identical():
                          simulate(plant, ctl, ref, control_period=cp, **kw))
 
 
+def test_scratch_on_the_heap_equals_scratch_on_the_stack(monkeypatch):
+    """A scratch space too large for the loop's stack lives in the caller's work array instead:
+    the same arithmetic, bit for bit."""
+    import importlib
+
+    sim_mod = importlib.import_module("neuroarm.sim.simulate")
+    plant, ctl, ref, kw = _rich_problem(CONTROLLERS["computed_torque"])
+    for cp in (None, 2e-3):
+        on_stack = prepare(plant, ctl, ref, control_period=cp, **kw)
+        assert "_heap" not in on_stack.engine().ENGINE_PATH.name
+        stack = simulate(plant, ctl, ref, control_period=cp, **kw)
+        monkeypatch.setattr(sim_mod, "STACK_SCRATCH_MAX", 10)
+        on_heap = prepare(plant, ctl, ref, control_period=cp, **kw)
+        assert "_heap" in on_heap.engine().ENGINE_PATH.name
+        assert_identical(simulate(plant, ctl, ref, control_period=cp, **kw), stack)
+        monkeypatch.undo()
+
+
 # ---------------------------------------------------------------------------- C benchmark
 def test_benchmark_workload_final_state():
     plant, ctl, ref, kw = _bench_setup()

@@ -29,8 +29,50 @@ seven scalars).  ``fastmath`` is never used: runs are bit-for-bit reproducible a
 uncompiled reference.
 """
 
+from llvmlite import ir as _ir
 from numba import njit
+from numba.core import types as _types
+from numba.extending import intrinsic as _intrinsic
+from numba.np.arrayobj import make_array as _make_array, populate_array as _populate_array
 
 kernel = njit(cache=True, inline="always")
 step_kernel = njit(cache=True, inline="always", _nrt=False)
 time_kernel = njit(cache=True, _nrt=False)
+
+
+# ---------------------------------------------------------------------------- the loop's scratch vectors
+STACK_SCRATCH_MAX = 8192
+"""Largest scratch space (float64 entries, 64 KiB) the engine loop keeps on its stack."""
+
+
+@_intrinsic
+def stack_scratch(typingctx, work, offset, size):
+    """An uninitialised (size,) float64 array on the calling function's stack (``work`` and
+    ``offset`` unused: the signature of :func:`heap_scratch`).
+
+    Every call is a separate stack allocation, so LLVM knows that two of them never overlap,
+    nor overlap any array passed in: it keeps their values in registers across stores to the
+    others.  Slices of one ``work`` array may overlap for all it can prove, so every store to a
+    stage slope reloads the state (measured: the speed workload 15 % slower).  Called once,
+    before the loop: each call grows the frame by ``size`` entries.
+    """
+    if not isinstance(size, _types.Integer):
+        return None
+    arrty = _types.Array(_types.float64, 1, "C")
+
+    def codegen(context, builder, sig, args):
+        n = context.cast(builder, args[2], sig.args[2], _types.intp)
+        data = builder.alloca(_ir.DoubleType(), size=n)
+        ary = _make_array(arrty)(context, builder)
+        itemsize = context.get_constant(_types.intp, 8)
+        _populate_array(ary, data=data, shape=[n], strides=[itemsize], itemsize=itemsize, meminfo=None)
+        return ary._getvalue()
+
+    return arrty(work, offset, size), codegen
+
+
+@step_kernel
+def heap_scratch(work, offset, size):
+    """``work[offset:offset + size]``: the scratch vectors of a loop whose scratch space is too
+    large for its stack (more than :data:`STACK_SCRATCH_MAX` entries)."""
+    return work[offset:offset + size]

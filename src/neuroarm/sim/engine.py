@@ -29,6 +29,7 @@ from types import ModuleType, SimpleNamespace
 import numba
 import numpy as np
 
+from neuroarm._jit import heap_scratch
 from neuroarm.disturbances import disturbance_eval
 from neuroarm.errors import ConfigError
 from neuroarm.references.kernels import reference_eval
@@ -185,11 +186,11 @@ def _slug(module: str, name: str) -> str:
     return f"{module.replace('.', '_')}__{name}"
 
 
-def engine_path(plant_kernel, controller_kernel, n_dof: int, inline: bool = True) -> Path:
+def engine_path(plant_kernel, controller_kernel, n_dof: int, inline: bool = True, stack: bool = True) -> Path:
     """The generated module of this binding in the cache directory."""
     pm, pn = _import_name(plant_kernel, "plant")
     cm, cn = _import_name(controller_kernel, "controller")
-    tag = (f"{_slug(cm, cn)}_{_slug(pm, pn)}_n{int(n_dof)}{'' if inline else '_called'}_"
+    tag = (f"{_slug(cm, cn)}_{_slug(pm, pn)}_n{int(n_dof)}{'' if inline else '_called'}{'' if stack else '_heap'}_"
            f"{kernel_hash(plant_kernel, controller_kernel, reference_eval, disturbance_eval)}")
     return cache_dir() / "engines" / f"loop_{tag}.py"
 
@@ -204,7 +205,7 @@ def is_compiled(module: ModuleType) -> bool:
 
 @lru_cache(maxsize=None)
 def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str | None = None,
-                    inline: bool = True) -> ModuleType:
+                    inline: bool = True, stack: bool = True) -> ModuleType:
     """The compiled loop bound to ``plant_kernel`` and ``controller_kernel`` for an arm of
     ``n_dof`` joints (imported from the on-disk cache when present).
 
@@ -213,9 +214,12 @@ def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str 
     call sites, which suits small laws; False compiles it once, as a function of its own that
     the loop calls (a large law, such as a CMAC's, then compiles in a quarter of the time, and a
     call costs nothing next to its work).  Either way the arithmetic, and so every result, is
-    the same.
+    the same.  ``stack``: the loop keeps its scratch vectors on its stack (see
+    :func:`neuroarm._jit.stack_scratch`); False, in the caller's ``work`` array, for scratch
+    spaces larger than :data:`neuroarm._jit.STACK_SCRATCH_MAX` entries (a controller of
+    thousands of states).
     """
-    path = engine_path(plant_kernel, controller_kernel, n_dof, inline)
+    path = engine_path(plant_kernel, controller_kernel, n_dof, inline, stack)
     pm, pn = _import_name(plant_kernel, "plant")
     cm, cn = _import_name(controller_kernel, "controller")
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -226,6 +230,7 @@ def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str 
             "from neuroarm.references.kernels import reference_eval\n"
             "from neuroarm.disturbances import disturbance_eval\n"
             f"from {pm} import {pn} as plant_state_derivative\n"
+            f"from neuroarm._jit import {'stack_scratch' if stack else 'heap_scratch'} as scratch\n"
             f"N_DOF = {int(n_dof)}\n"
             "_jit_nrt_free = njit(cache=True, _nrt=False)\n"
             "_jit_parallel = njit(cache=True, parallel=True)\n")
@@ -260,6 +265,7 @@ def python_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str | 
         "math": math, "np": np, "prange": range, "_jit_nrt_free": lambda f: f, "_jit_parallel": lambda f: f,
         "plant_state_derivative": top(plant_kernel), "reference_eval": top(reference_eval),
         "disturbance_eval": top(disturbance_eval), "controller_step": top(controller_kernel),
+        "scratch": top(heap_scratch),
         "N_DOF": int(n_dof),
     }
     exec(compile(_body(), str(_LOOP), "exec"), ns)

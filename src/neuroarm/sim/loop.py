@@ -28,6 +28,7 @@ from neuroarm.references.kernels import reference_eval
 
 plant_state_derivative = None  # bound by neuroarm.sim.engine
 controller_step = None  # bound by neuroarm.sim.engine
+scratch = None  # bound by neuroarm.sim.engine: neuroarm._jit.stack_scratch or heap_scratch
 N_DOF = 2  # bound by neuroarm.sim.engine: the arm's joint count, a compile-time constant
 _jit_nrt_free = njit(cache=True, _nrt=False)
 _jit_parallel = njit(cache=True, parallel=True)
@@ -65,7 +66,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     t_log, x_log, ref_log, taucmd_log, tau_log, taud_log : preallocated logs, one row every
         ``save_every`` steps plus the final one (when there is room).
     x_stop : (2 n + n_xc,) receives the state at which the run ended (the offending one on divergence).
-    work : (work_size(P, nx, n),) scratch space; its contents on entry do not matter.
+    work : (work_size(P, nx, n),) scratch space; its contents on entry do not matter (unused
+        when the engine keeps its scratch vectors on the stack, ``scratch = stack_scratch``).
 
     Returns
     -------
@@ -74,8 +76,9 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     Notes
     -----
     The loop and every kernel it calls are compiled as one function without numba's reference
-    counting (it allocates nothing: the caller passes ``work``), so the kernels inline into it
-    with no atomic counter updates around their array arguments.  The joint count ``N_DOF`` is
+    counting (it allocates nothing on the heap: its scratch vectors are separate arrays on its
+    stack, or slices of the caller's ``work``), so the kernels inline into it with no atomic
+    counter updates around their array arguments.  The joint count ``N_DOF`` is
     a constant of the generated module, so the loops over the arm's state (``range(na)``) are
     unrolled; the controller's states ``na:`` have a loop of their own.
     """
@@ -83,20 +86,21 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     na = 2 * n
     nx = x0.shape[0]
     npp = pp0.shape[0]
-    pp = work[:npp]
+    # separate vectors (on the stack unless the engine was bound to heap_scratch): see stack_scratch
+    pp = scratch(work, 0, npp)
     o = npp
-    x = work[o:o + nx]
-    xt = work[o + nx:o + 2 * nx]
-    k1 = work[o + 2 * nx:o + 3 * nx]
-    k2 = work[o + 3 * nx:o + 4 * nx]
-    k3 = work[o + 4 * nx:o + 5 * nx]
-    k4 = work[o + 5 * nx:o + 6 * nx]
+    x = scratch(work, o, nx)
+    xt = scratch(work, o + nx, nx)
+    k1 = scratch(work, o + 2 * nx, nx)
+    k2 = scratch(work, o + 3 * nx, nx)
+    k3 = scratch(work, o + 4 * nx, nx)
+    k4 = scratch(work, o + 5 * nx, nx)
     o += 6 * nx
-    ref = work[o:o + 3 * n]
-    tau_cmd = work[o + 3 * n:o + 4 * n]
-    tau = work[o + 4 * n:o + 5 * n]
-    taud = work[o + 5 * n:o + 6 * n]
-    tau_net = work[o + 6 * n:o + 7 * n]
+    ref = scratch(work, o, 3 * n)
+    tau_cmd = scratch(work, o + 3 * n, n)
+    tau = scratch(work, o + 4 * n, n)
+    taud = scratch(work, o + 5 * n, n)
+    tau_net = scratch(work, o + 6 * n, n)
     for i in range(npp):
         pp[i] = pp0[i]
     for i in range(nx):

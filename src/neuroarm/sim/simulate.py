@@ -7,9 +7,10 @@ from typing import Literal, Sequence
 
 import numpy as np
 
+from neuroarm._jit import STACK_SCRATCH_MAX
 from neuroarm.disturbances import TERM_WIDTH, disturbance_parameters, schedule_parameters
 from neuroarm.errors import ConfigError
-from neuroarm.sim import engine
+from neuroarm.sim import engine, loop
 from neuroarm.sim.result import SimResult
 
 METHODS = {"rk4": 0, "euler": 1}
@@ -118,7 +119,8 @@ class Problem:
     def engine(self):
         if self.engine_kind == "compiled":
             inline = bool(getattr(type(self.controller), "inline_kernel", True))
-            return engine.compiled_engine(*self.kernels(), self.n, self.label, inline)
+            stack = loop.work_size.py_func(self.pp.size, self.nx, self.n) <= STACK_SCRATCH_MAX
+            return engine.compiled_engine(*self.kernels(), self.n, self.label, inline, stack)
         return engine.python_engine(*self.kernels(), self.n, self.label)
 
 
