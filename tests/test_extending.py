@@ -109,6 +109,13 @@ def changes_its_parameters(cp, t, x, ref, tau, dx):
     dx[4] = 0.0
 
 
+@na.kernel
+def divides_by_zero_later(cp, t, x, ref, tau, dx):
+    tau[0] = -10.0 * x[0] + 1.0 / max(0.0305 - t, 0.0)  # 1/0 from t = 0.0305 s on
+    tau[1] = -10.0 * x[1]
+    dx[4] = 0.0
+
+
 def _law(step):
     class Law(Controller):
         type: str = "test_law"
@@ -146,6 +153,19 @@ def test_compiled_run_of_a_kernel_writing_past_its_state_is_refused():
     with pytest.raises(KernelContractError, match=r"writes_past_its_state .*IndexError"):
         na.simulate(arm_from_preset("lewis-2link"), _law(writes_past_its_state), na.JointSinusoid(amplitude=0.1),
                     t_final=0.1, dt=1e-3)
+
+
+def test_a_division_by_zero_in_a_kernel_is_a_diverged_run():
+    """IEEE arithmetic in compiled kernels (numba's error model 'numpy'): 1/0 is inf, the state
+    becomes non-finite and the run stops with its status, time and the samples before.  The
+    uncompiled engine runs Python floats, whose 1/0 raises."""
+    args = (arm_from_preset("lewis-2link"), _law(divides_by_zero_later), na.JointSinusoid(amplitude=0.1))
+    res = na.simulate(*args, t_final=0.1, dt=1e-3)
+    assert res.status == "diverged" and "became NaN or infinite" in res.message
+    assert res.t_stop == 0.031  # the stage at 0.0305 s divides by zero
+    assert len(res.t) == 31 and res.t[-1] == 0.030 and np.all(np.isfinite(res.q))
+    with pytest.raises(ZeroDivisionError):
+        na.simulate(*args, t_final=0.1, dt=1e-3, engine="python")
 
 
 def test_builtin_kernels_keep_the_contract():

@@ -35,9 +35,14 @@ from numba.core import types as _types
 from numba.extending import intrinsic as _intrinsic
 from numba.np.arrayobj import make_array as _make_array, populate_array as _populate_array
 
-kernel = njit(cache=True, inline="always")
-step_kernel = njit(cache=True, inline="always", _nrt=False)
-time_kernel = njit(cache=True, _nrt=False)
+ERROR_MODEL = "numpy"
+"""numba's arithmetic errors in every kernel and in the engine loop: IEEE results (x/0 is inf or
+nan, which the loop reports as a diverged run, status 1) rather than a ZeroDivisionError check
+before every division (measured: the speed workload 7 % slower with the checks)."""
+
+kernel = njit(cache=True, inline="always", error_model=ERROR_MODEL)
+step_kernel = njit(cache=True, inline="always", _nrt=False, error_model=ERROR_MODEL)
+time_kernel = njit(cache=True, _nrt=False, error_model=ERROR_MODEL)
 
 
 # ---------------------------------------------------------------------------- the loop's scratch vectors

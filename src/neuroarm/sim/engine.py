@@ -29,7 +29,7 @@ from types import ModuleType, SimpleNamespace
 import numba
 import numpy as np
 
-from neuroarm._jit import heap_scratch
+from neuroarm._jit import ERROR_MODEL, heap_scratch
 from neuroarm.disturbances import disturbance_eval
 from neuroarm.errors import ConfigError
 from neuroarm.references.kernels import reference_eval
@@ -232,8 +232,8 @@ def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str 
             f"from {pm} import {pn} as plant_state_derivative\n"
             f"from neuroarm._jit import {'stack_scratch' if stack else 'heap_scratch'} as scratch\n"
             f"N_DOF = {int(n_dof)}\n"
-            "_jit_nrt_free = njit(cache=True, _nrt=False)\n"
-            "_jit_parallel = njit(cache=True, parallel=True)\n")
+            f"_jit_nrt_free = njit(cache=True, _nrt=False, error_model={ERROR_MODEL!r})\n"
+            f"_jit_parallel = njit(cache=True, parallel=True, error_model={ERROR_MODEL!r})\n")
         if inline:
             header += f"from {cm} import {cn} as controller_step\n"
         else:

@@ -30,8 +30,8 @@ plant_state_derivative = None  # bound by neuroarm.sim.engine
 controller_step = None  # bound by neuroarm.sim.engine
 scratch = None  # bound by neuroarm.sim.engine: neuroarm._jit.stack_scratch or heap_scratch
 N_DOF = 2  # bound by neuroarm.sim.engine: the arm's joint count, a compile-time constant
-_jit_nrt_free = njit(cache=True, _nrt=False)
-_jit_parallel = njit(cache=True, parallel=True)
+_jit_nrt_free = njit(cache=True, _nrt=False, error_model="numpy")  # as neuroarm._jit.ERROR_MODEL
+_jit_parallel = njit(cache=True, parallel=True, error_model="numpy")
 
 # ---- engine body ----
 
