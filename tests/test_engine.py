@@ -127,6 +127,31 @@ def test_scratch_on_the_heap_equals_scratch_on_the_stack(monkeypatch):
         monkeypatch.undo()
 
 
+def test_log_arrays_are_reused_only_when_nothing_refers_to_them():
+    plant, ctl, ref, kw = _bench_setup()
+
+    def run():
+        return simulate(plant, ctl, ref, t_final=0.5, **kw)
+
+    first = run()
+    kept = {name: getattr(first, name).copy() for name in LOGGED}
+    second = run()  # the first result still views its logs: new ones
+    assert not np.shares_memory(first.q, second.q)
+    q = second.qd_ref  # a view outlives its result
+    del second
+    third = run()
+    assert not np.shares_memory(q, third.qd_ref)
+    assert_identical(first, third)
+    for name in LOGGED:
+        assert np.array_equal(getattr(first, name), kept[name]), name
+    assert np.array_equal(q, kept["qd_ref"])
+    address = third.t.__array_interface__["data"][0]
+    del third
+    fourth = run()  # nothing refers to the third run's logs any longer: the same memory
+    assert fourth.t.__array_interface__["data"][0] == address
+    assert_identical(first, fourth)
+
+
 # ---------------------------------------------------------------------------- C benchmark
 def test_benchmark_workload_final_state():
     plant, ctl, ref, kw = _bench_setup()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Literal, Sequence
 
@@ -134,6 +135,42 @@ def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None,
                    changes=changes, bound=bound, engine_kind=engine)
 
 
+SPARE_LOG_BYTES = 64 * 2 ** 20
+"""Log arrays kept for reuse by later runs (:func:`log_arrays`), in all at most this many bytes."""
+_SPARE_LOGS: dict[tuple, dict[str, np.ndarray]] = {}
+
+
+def _unreferenced(arrays: dict[str, np.ndarray]) -> bool:
+    return all(sys.getrefcount(a) <= _FREE for a in arrays.values())
+
+
+_probe = {"a": np.empty(1)}
+_FREE = max(sys.getrefcount(a) for a in _probe.values())  # the count of an array only ``arrays`` holds
+del _probe
+
+
+def log_arrays(**shapes) -> dict[str, np.ndarray]:
+    """Uninitialised float64 arrays of the given shapes (name -> int or tuple), by name.
+
+    The set handed out last for the same names and shapes is handed out again when nothing
+    refers to any of its arrays any longer (the result that viewed them, and every view taken
+    from it, gone); otherwise the set is new.  New memory is mapped on first touch, a page
+    fault per 4 KiB: 0.6 ms of the speed workload's 4 ms run (2.5 MB of logs), which a run
+    repeated in a loop or a sweep no longer pays.  Sets of up to :data:`SPARE_LOG_BYTES` in all
+    are kept, the most recently used first.
+    """
+    key = tuple((name, (shape,) if isinstance(shape, int) else tuple(shape)) for name, shape in shapes.items())
+    logs = _SPARE_LOGS.pop(key, None)
+    if logs is None or not _unreferenced(logs):
+        logs = {name: np.empty(shape) for name, shape in key}
+    size = sum(a.nbytes for a in logs.values())
+    if size <= SPARE_LOG_BYTES:
+        _SPARE_LOGS[key] = logs
+        while sum(a.nbytes for arrays in _SPARE_LOGS.values() for a in arrays.values()) > SPARE_LOG_BYTES:
+            _SPARE_LOGS.pop(next(iter(_SPARE_LOGS)))
+    return dict(logs)  # a dict of the caller's: its references keep the set from another thread
+
+
 def run(problem: Problem, meta: dict | None = None) -> SimResult:
     """Run a prepared problem and wrap the logs in a :class:`SimResult`."""
     p = problem
@@ -143,8 +180,7 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
         return run_stiff(p, p.method, meta=meta)
     n, nx = p.n, p.nx
     n_log = p.n_steps // p.save_every + 2
-    logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx)), ref=np.empty((n_log, 3 * n)),
-                tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)), tau_d=np.empty((n_log, n)))
+    logs = log_arrays(t=n_log, x=(n_log, nx), ref=(n_log, 3 * n), tau_cmd=(n_log, n), tau=(n_log, n), tau_d=(n_log, n))
     x_stop = np.empty(nx)
     eng = p.engine()
     _check_new_engine(p, eng)
