@@ -141,12 +141,20 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         # stage 1 at (t, x); in sampled mode k1's controller part keeps the rate of the period
         if (sample or log) and not (carried and continuous):
             reference_eval(rp, t, ref)
+        if not carried:
+            disturbance_eval(dp, t, taud)
+        # the law and the plant at one state in one block: LLVM computes the sines and cosines
+        # of q that both take once
         if sample:
             controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
                 tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-        if not carried:
-            disturbance_eval(dp, t, taud)
+                tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, x, tau_net, k1)
+        else:
+            for i in range(n):
+                tau_net[i] = tau[i] - taud[i]
+            plant_state_derivative(pp, x, tau_net, k1)
         if log:
             if final and t_log.shape[0] <= n_log:
                 break
@@ -162,9 +170,6 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             n_log += 1
         if final:
             break
-        for i in range(n):
-            tau_net[i] = tau[i] - taud[i]
-        plant_state_derivative(pp, x, tau_net, k1)
         if method == 1:
             for i in range(na):
                 x[i] += h * k1[i]
