@@ -232,6 +232,7 @@ def compiled_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str 
             f"from {pm} import {pn} as plant_state_derivative\n"
             f"from neuroarm._jit import {'stack_scratch' if stack else 'heap_scratch'} as scratch\n"
             f"N_DOF = {int(n_dof)}\n"
+            f"LAW_INLINED = {bool(inline)}\n"
             f"_jit_nrt_free = njit(cache=True, _nrt=False, error_model={ERROR_MODEL!r})\n"
             f"_jit_parallel = njit(cache=True, parallel=True, error_model={ERROR_MODEL!r})\n")
         if inline:
@@ -266,7 +267,7 @@ def python_engine(plant_kernel, controller_kernel, n_dof: int = 2, label: str | 
         "plant_state_derivative": top(plant_kernel), "reference_eval": top(reference_eval),
         "disturbance_eval": top(disturbance_eval), "controller_step": top(controller_kernel),
         "scratch": top(heap_scratch),
-        "N_DOF": int(n_dof),
+        "N_DOF": int(n_dof), "LAW_INLINED": True,
     }
     exec(compile(_body(), str(_LOOP), "exec"), ns)
     return SimpleNamespace(**{k: v for k, v in ns.items()

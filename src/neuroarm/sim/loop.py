@@ -29,6 +29,7 @@ from neuroarm.references.kernels import reference_eval
 plant_state_derivative = None  # bound by neuroarm.sim.engine
 controller_step = None  # bound by neuroarm.sim.engine
 scratch = None  # bound by neuroarm.sim.engine: neuroarm._jit.stack_scratch or heap_scratch
+LAW_INLINED = True  # bound by neuroarm.sim.engine: controller_step is inlined into the loop
 N_DOF = 2  # bound by neuroarm.sim.engine: the arm's joint count, a compile-time constant
 _jit_nrt_free = njit(cache=True, _nrt=False, error_model="numpy")  # as neuroarm._jit.ERROR_MODEL
 _jit_parallel = njit(cache=True, parallel=True, error_model="numpy")
@@ -143,17 +144,21 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             reference_eval(rp, t, ref)
         if not carried:
             disturbance_eval(dp, t, taud)
-        # the law and the plant at one state in one block: LLVM computes the sines and cosines
-        # of q that both take once
+        # An inlined law and the plant at one state in one block: LLVM computes the sines and
+        # cosines of q that both take once.  (A called law shares nothing: its engine keeps one
+        # plant evaluation per stage, which numba prunes to before inlining, so that it does
+        # not compile the plant twice over.)
         if sample:
             controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
                 tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
                 tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, x, tau_net, k1)
+            if LAW_INLINED:
+                plant_state_derivative(pp, x, tau_net, k1)
         else:
             for i in range(n):
                 tau_net[i] = tau[i] - taud[i]
+        if not (sample and LAW_INLINED):
             plant_state_derivative(pp, x, tau_net, k1)
         if log:
             if final and t_log.shape[0] <= n_log:
