@@ -1,31 +1,32 @@
-"""The two decorators for compiled code, and why there are two.
+"""The decorators for compiled code, and why there are three.
 
 ``@kernel`` (``numba.njit(cache=True, inline="always")``) marks the small pieces kernels are
 built from: the arm's M, C, g, friction, kinematics, polynomial evaluation.  They are inlined in
-numba's own IR into whatever calls them.
+numba's own IR into whatever calls them (so that one may also return an array it was given, or
+be used on arrays from Python).
 
-``@step_kernel`` marks what the engine loop calls at every integrator stage: the plant's state
-derivative and every controller's control law.  They are inlined in numba's IR too, into the
-loop ``neuroarm.sim.loop.run_single``, which is compiled without numba's reference counting
-(``_nrt=False``): the loop allocates nothing, its caller passes the scratch space.  A large
-law (a controller class with ``inline_kernel = False``: the CMAC, the Lewis NN, Sanchez's) is
-inlined once into a function of the engine module that the loop calls at its four call sites:
-the same arithmetic, a quarter of the compilation (the CMAC engine: 6 s instead of 16 s).
+``@step_kernel`` (``numba.njit(cache=True, forceinline=True, _nrt=False)``) marks what the
+engine loop calls at every integrator stage: the plant's state derivative and every
+controller's control law.  Each is compiled once, as a function of its own (its ``@kernel``
+pieces inlined into it), and LLVM inlines it (``alwaysinline``) into the loop
+``neuroarm.sim.loop.run_single`` at every call site.  Inlined in numba's IR instead, the plant
+and the law are typed and lowered again at each of their sites (the plant's five, the law's
+four): the computed-torque engine compiled in 7.1 s instead of 2.4 s, to the same code.  A
+large law (a controller class with ``inline_kernel = False``: the CMAC, the Lewis NN, Sanchez's)
+is inlined once into a function of the engine module that the loop calls at its four call
+sites.
 
 For code outside the package, ``neuroarm.kernel`` (this module's ``kernel``) is the decorator
 of control laws, plant derivatives and everything they call (docs/extending.md).
 
 ``@time_kernel`` marks the functions of time alone, the reference and the disturbance: compiled
-once and cached, then called by every engine (inlining them saved 1 % of the run time and cost
-10 s of compilation per engine).
+once and cached, then called by every engine (LLVM inlines the small ones).
 
-Neither kind has reference counting, so a step or time kernel that allocates is a compile error
-rather than a slow loop.  Measured on the speed workload (Lewis arm, computed torque, 20,000
-RK4 steps, in one process, interleaved): reference counting around the kernels' array arguments,
-atomic increments and decrements, took 11 % of the run; its removal from the kernels gained
-10 %, and inlining plant and controller into a loop free of reference counting another 7 %.
-Kernels left as separate functions are not inlined by LLVM (each call passes every array as
-seven scalars).  ``fastmath`` is never used: runs are bit-for-bit reproducible and equal the
+The loop, the step kernels and the time kernels have no reference counting (``_nrt=False``), so
+a step or time kernel that allocates is a compile error rather than a slow loop.  Measured on
+the speed workload (Lewis arm, computed torque, 20,000 RK4 steps, in one process, interleaved):
+reference counting around the kernels' array arguments, atomic increments and decrements, took
+11 % of the run.  ``fastmath`` is never used: runs are bit-for-bit reproducible and equal the
 uncompiled reference.
 """
 
@@ -38,10 +39,10 @@ from numba.np.arrayobj import make_array as _make_array, populate_array as _popu
 ERROR_MODEL = "numpy"
 """numba's arithmetic errors in every kernel and in the engine loop: IEEE results (x/0 is inf or
 nan, which the loop reports as a diverged run, status 1) rather than a ZeroDivisionError check
-before every division (measured: the speed workload 7 % slower with the checks)."""
+before every division (measured: the speed workload 0 to 1 % slower with the checks)."""
 
 kernel = njit(cache=True, inline="always", error_model=ERROR_MODEL)
-step_kernel = njit(cache=True, inline="always", _nrt=False, error_model=ERROR_MODEL)
+step_kernel = njit(cache=True, forceinline=True, _nrt=False, error_model=ERROR_MODEL)
 time_kernel = njit(cache=True, _nrt=False, error_model=ERROR_MODEL)
 
 
@@ -76,7 +77,7 @@ def stack_scratch(typingctx, work, offset, size):
     return arrty(work, offset, size), codegen
 
 
-@step_kernel
+@njit(cache=True, inline="always", _nrt=False)  # inlined in numba's IR: a function of its own could not return a view
 def heap_scratch(work, offset, size):
     """``work[offset:offset + size]``: the scratch vectors of a loop whose scratch space is too
     large for its stack (more than :data:`STACK_SCRATCH_MAX` entries)."""
