@@ -144,10 +144,10 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             reference_eval(rp, t, ref)
         if not carried:
             disturbance_eval(dp, t, taud)
-        # An inlined law and the plant at one state in one block: LLVM computes the sines and
-        # cosines of q that both take once.  (A called law shares nothing: its engine keeps one
-        # plant evaluation per stage, which numba prunes to before inlining, so that it does
-        # not compile the plant twice over.)
+        # At every stage, an inlined law and the plant at one state in one block: LLVM computes
+        # the sines and cosines of q that both take once (computed torque: 20 sincos calls a
+        # continuous step become 12, 13 a sampled step 11).  A called law shares nothing: with
+        # LAW_INLINED false, numba prunes the second plant evaluation of each stage.
         if sample:
             controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
@@ -188,15 +188,20 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
                 xt[i] = x[i] + 0.5 * h * k1[i]
             for i in range(na, n_int):
                 xt[i] = x[i] + 0.5 * h * k1[i]
-            if continuous:
+            disturbance_eval(dp, th, taud)
+            if continuous:  # law and plant in one block, as at stage 1
                 reference_eval(rp, th, ref)
                 controller_step(cp, th, xt, ref, tau_cmd, k2)
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-            disturbance_eval(dp, th, taud)
-            for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k2)
+                    tau_net[i] = tau[i] - taud[i]
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k2)
+            else:
+                for i in range(n):
+                    tau_net[i] = tau[i] - taud[i]
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k2)
             # stage 3 at t + h/2 (the reference and disturbance are those of stage 2)
             for i in range(na):
                 xt[i] = x[i] + 0.5 * h * k2[i]
@@ -207,21 +212,29 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
                     tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k3)
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k3)
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k3)
             # stage 4 at t + h
             for i in range(na):
                 xt[i] = x[i] + h * k3[i]
             for i in range(na, n_int):
                 xt[i] = x[i] + h * k3[i]
+            disturbance_eval(dp, t1, taud)
             if continuous:
                 reference_eval(rp, t1, ref)
                 controller_step(cp, t1, xt, ref, tau_cmd, k4)
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-            disturbance_eval(dp, t1, taud)
-            for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k4)
+                    tau_net[i] = tau[i] - taud[i]
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k4)
+            else:
+                for i in range(n):
+                    tau_net[i] = tau[i] - taud[i]
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k4)
             for i in range(na):
                 x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             for i in range(na, n_int):
