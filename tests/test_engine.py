@@ -152,6 +152,21 @@ def test_log_arrays_are_reused_only_when_nothing_refers_to_them():
     assert_identical(first, fourth)
 
 
+def test_prepare_packs_the_same_objects_once_and_hands_out_copies():
+    plant, ctl, ref, kw = _bench_setup()
+    first = prepare(plant, ctl, ref, t_final=1.0, **kw)
+    for vector in (first.pp, first.rp, first.cp, first.dp, first.tau_max):
+        vector[...] = -1.0  # what one problem does to its vectors reaches no other
+    again = prepare(plant, ctl, ref, t_final=1.0, **kw)
+    assert np.array_equal(again.pp, plant.parameters()) and np.array_equal(again.rp, ref.parameters(plant))
+    assert np.array_equal(again.cp, ctl.parameters(plant)) and np.array_equal(again.tau_max, plant.torque_limit())
+    assert again.dp[0, 3] == 8.0
+    other = ctl.model_copy(update={"kp": 50.0})  # a new object: packed anew
+    changed = prepare(plant, other, ref, t_final=1.0, **kw)
+    assert np.array_equal(changed.cp, other.parameters(plant)) and changed.cp[_KP] == 50.0
+    assert again.cp[_KP] == 100.0
+
+
 # ---------------------------------------------------------------------------- C benchmark
 def test_benchmark_workload_final_state():
     plant, ctl, ref, kw = _bench_setup()
