@@ -113,6 +113,64 @@ def test_compiled_runs_are_bit_identical():
                          simulate(plant, ctl, ref, control_period=cp, **kw))
 
 
+def test_scratch_on_the_heap_equals_scratch_on_the_stack(monkeypatch):
+    """A scratch space too large for the loop's stack lives in the caller's work array instead:
+    the same arithmetic, bit for bit."""
+    import importlib
+
+    sim_mod = importlib.import_module("neuroarm.sim.simulate")
+    plant, ctl, ref, kw = _rich_problem(CONTROLLERS["computed_torque"])
+    for cp in (None, 2e-3):
+        on_stack = prepare(plant, ctl, ref, control_period=cp, **kw)
+        assert "_heap" not in on_stack.engine().ENGINE_PATH.name
+        stack = simulate(plant, ctl, ref, control_period=cp, **kw)
+        monkeypatch.setattr(sim_mod, "STACK_SCRATCH_MAX", 10)
+        on_heap = prepare(plant, ctl, ref, control_period=cp, **kw)
+        assert "_heap" in on_heap.engine().ENGINE_PATH.name
+        assert_identical(simulate(plant, ctl, ref, control_period=cp, **kw), stack)
+        monkeypatch.undo()
+
+
+def test_log_arrays_are_reused_only_when_nothing_refers_to_them():
+    plant, ctl, ref, kw = _bench_setup()
+
+    def run():
+        return simulate(plant, ctl, ref, t_final=0.5, **kw)
+
+    first = run()
+    kept = {name: getattr(first, name).copy() for name in LOGGED}
+    second = run()  # the first result still views its logs: new ones
+    assert not np.shares_memory(first.q, second.q)
+    q = second.qd_ref  # a view outlives its result
+    del second
+    third = run()
+    assert not np.shares_memory(q, third.qd_ref)
+    assert_identical(first, third)
+    for name in LOGGED:
+        assert np.array_equal(getattr(first, name), kept[name]), name
+    assert np.array_equal(q, kept["qd_ref"])
+    address = third.t.__array_interface__["data"][0]
+    del third
+    fourth = run()  # nothing refers to the third run's logs any longer: the same memory
+    assert fourth.t.__array_interface__["data"][0] == address
+    assert_identical(first, fourth)
+
+
+def test_prepare_packs_the_same_objects_once_and_hands_out_copies():
+    plant, ctl, ref, kw = _bench_setup()
+    first = prepare(plant, ctl, ref, t_final=1.0, **kw)
+    for vector in (first.pp, first.rp, first.cp, first.dp, first.tau_max):
+        vector[...] = -1.0  # what one problem does to its vectors reaches no other
+    again = prepare(plant, ctl, ref, t_final=1.0, **kw)
+    assert np.array_equal(again.pp, plant.parameters()) and np.array_equal(again.rp, ref.parameters(plant))
+    assert np.array_equal(again.cp, ctl.parameters(plant)) and np.array_equal(again.tau_max, plant.torque_limit())
+    assert again.dp[0, 3] == 8.0
+    other = ctl.model_copy(update={"kp": 50.0})  # a new object: packed anew
+    changed = prepare(plant, other, ref, t_final=1.0, **kw)
+    assert np.array_equal(changed.cp, other.parameters(plant)) and changed.cp[_KP] == 50.0
+    assert again.cp[_KP] == 100.0
+
+
 # ---------------------------------------------------------------------------- C benchmark
 def test_benchmark_workload_final_state():
     plant, ctl, ref, kw = _bench_setup()

@@ -16,13 +16,10 @@
   machine runs.
 - ``*_loop_share``: the time the sweep's runs spent inside the compiled loop (their
   ``run_wall_time_s``, summed over the workers) over the workers' wall time; the rest is the
-  sweep's overhead (scenario loading, packing, the log, the metrics, Dask, Parquet).
-- ``*_engine_only``: the same sweeps with each run's log cut to its first and last state
-  (``sim.save_every`` past the horizon, the metric windows over the whole run), measured the
-  same way: what a sweep costs once the figures are computed inside the compiled loop and no
-  row is kept (the figures of these runs, from two rows, are not the runs' own).
-- ``*_run_ms``: one run as the sweep makes it (``simulate_run``: packing, loop, log, metrics)
-  and its compiled loop alone without a log, in this process.
+  sweep's overhead (scenario loading, packing, Dask, Parquet; the runs keep no rows, their
+  figures are accumulated inside the loop).
+- ``*_run_ms``: one run as the sweep makes it (``simulate_run``: packing, the loop with its
+  figures) and its compiled loop alone (no figures, no log), in this process.
 
 Needs the ``scale`` extra; without it ``run()`` returns nothing.
 """
@@ -95,18 +92,18 @@ def _problem(loaded, save_every: int | None = None):
 
 
 def engine_only_s(problem) -> float:
-    """Wall time of ``problem``'s compiled loop alone: no log but the final state."""
+    """Wall time of ``problem``'s compiled loop alone: no rows, no figures, the final state."""
     from neuroarm.sim.simulate import METHODS
 
     p = problem
     eng = p.engine()
-    rows = p.n_steps // p.save_every + 2
-    logs = [np.empty(rows), np.empty((rows, p.nx)), np.empty((rows, 3 * p.n)), np.empty((rows, p.n)),
-            np.empty((rows, p.n)), np.empty((rows, p.n))]
-    x_stop, work = np.empty(p.nx), np.empty(eng.work_size(p.pp.size, p.nx, p.n))
+    logs = [np.empty(0), np.empty((0, p.nx)), np.empty((0, 3 * p.n)), np.empty((0, p.n)),
+            np.empty((0, p.n)), np.empty((0, p.n)), np.empty((0, 0))]
+    x_stop, work = np.empty(p.nx), np.empty(eng.work_size(p.pp.size, p.nx, p.n, 0))
+    no_metrics = np.empty(0)
     w = time.perf_counter()
     eng.run_single(p.pp, p.schedule, p.rp, p.dp, p.cp, p.x0, p.tau_max, p.dt, p.n_steps, p.save_every,
-                   p.control_every, METHODS[p.method], p.bound, *logs, x_stop, work)
+                   p.control_every, METHODS[p.method], p.bound, *logs, 0, no_metrics, no_metrics, x_stop, work)
     return time.perf_counter() - w
 
 
@@ -125,15 +122,6 @@ def per_run_split(plan, sample: int = SAMPLE) -> dict:
         runs.append(time.perf_counter() - w)
         engines.append(engine_only_s(_problem(sc, save_every=_problem(sc).n_steps + 1)))
     return {"run_s": statistics.median(runs), "engine_only_s": statistics.median(engines)}
-
-
-def without_log(plan):
-    """The overrides that cut the runs of ``plan`` to their first and last logged state."""
-    loaded = plan.source.load(plan.sets)
-    s = loaded.config.sim
-    horizon = value_text(s.t_final)
-    return (f"sim.save_every={round(s.t_final / s.dt) + 1}", f"metrics.rms_window=[0, {horizon}]",
-            f"metrics.max_window=[0, {horizon}]")
 
 
 def _batch(problem, pps: np.ndarray, threads: int) -> tuple[float, float]:
@@ -168,21 +156,17 @@ def sweep_against_batch(client, n_runs: int, repeats: int) -> dict:
     workers = worker_count(client)
     _batch(problem, pps[:2], workers)
     warm(client, plan)
-    bare = replace(plan, sets=(*plan.sets, *without_log(plan)))
-    sweeps, bares, batches, record = [], [], [], {}
+    sweeps, batches, record = [], [], {}
     for _ in range(repeats):
         batches.append(_batch(problem, pps, workers))
         sweeps.append(_timed_sweep(plan, client, record))
-        bares.append(_timed_sweep(bare, client))
     split = per_run_split(plan)
     sweep, batch = statistics.median(sweeps), statistics.median(wall for wall, _ in batches)
     return {"sweep_wall_s": sweep, "batch_wall_s": batch, "sweep_overhead_ratio": sweep / batch,
             "sweep_cpu_ratio": statistics.median(c / b for c, (_, b) in zip(record["cpu"], batches)),
             "sweep_runs": n_runs, "batch_threads": workers, "batch_run_ms_per_core": 1e3 * batch * workers / n_runs,
             "sweep_loop_share": statistics.median(loop / (workers * w) for loop, w in zip(record["loop"], sweeps)),
-            "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "sweep_wall_engine_only_s": statistics.median(bares),
-            "sweep_overhead_ratio_engine_only": statistics.median(bares) / batch}
+            "sweep_run_ms": 1e3 * split["run_s"], "sweep_engine_only_run_ms": 1e3 * split["engine_only_s"]}
 
 
 def monte_carlo(client, n_runs: int) -> dict:
@@ -194,14 +178,12 @@ def monte_carlo(client, n_runs: int) -> dict:
     warm(client, plan)
     record = {}
     wall = _timed_sweep(plan, client, record)
-    bare = _timed_sweep(replace(plan, sets=(*plan.sets, *without_log(plan))), client)
     split = per_run_split(plan, sample=min(SAMPLE, 8))
     return {"monte_carlo_fig6b_runs": n_runs, "monte_carlo_fig6b_runs_per_s": n_runs / wall,
             "monte_carlo_fig6b_10000_projected_s": 10000 * wall / n_runs,
             "monte_carlo_fig6b_loop_share": record["loop"][0] / (workers * wall),
             "monte_carlo_fig6b_run_ms": 1e3 * split["run_s"],
-            "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"],
-            "monte_carlo_fig6b_10000_projected_engine_only_s": 10000 * bare / n_runs}
+            "monte_carlo_fig6b_engine_only_run_ms": 1e3 * split["engine_only_s"]}
 
 
 def run(quick: bool = False, *, sweep_runs: int | None = None, monte_carlo_runs: int | None = None) -> dict:

@@ -29,9 +29,11 @@ from neuroarm.sim.metric_kernels import block_norms, metrics_sample
 
 plant_state_derivative = None  # bound by neuroarm.sim.engine
 controller_step = None  # bound by neuroarm.sim.engine
+scratch = None  # bound by neuroarm.sim.engine: neuroarm._jit.stack_scratch or heap_scratch
+LAW_INLINED = True  # bound by neuroarm.sim.engine: controller_step is inlined into the loop
 N_DOF = 2  # bound by neuroarm.sim.engine: the arm's joint count, a compile-time constant
-_jit_nrt_free = njit(cache=True, _nrt=False)
-_jit_parallel = njit(cache=True, parallel=True)
+_jit_nrt_free = njit(cache=True, _nrt=False, error_model="numpy")  # as neuroarm._jit.ERROR_MODEL
+_jit_parallel = njit(cache=True, parallel=True, error_model="numpy")
 
 # ---- engine body ----
 
@@ -74,7 +76,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         every logged sample, stored or not, the state norms and ``metrics_sample``; an empty
         ``mp`` takes neither.
     x_stop : (2 n + n_xc,) receives the state at which the run ended (the offending one on divergence).
-    work : (work_size(P, nx, n, K),) scratch space; its contents on entry do not matter.
+    work : (work_size(P, nx, n, K),) scratch space; its contents on entry do not matter (unused
+        when the engine keeps its scratch vectors on the stack, ``scratch = stack_scratch``).
 
     Returns
     -------
@@ -83,8 +86,9 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     Notes
     -----
     The loop and every kernel it calls are compiled as one function without numba's reference
-    counting (it allocates nothing: the caller passes ``work``), so the kernels inline into it
-    with no atomic counter updates around their array arguments.  The joint count ``N_DOF`` is
+    counting (it allocates nothing on the heap: its scratch vectors are separate arrays on its
+    stack, or slices of the caller's ``work``), so the kernels inline into it with no atomic
+    counter updates around their array arguments.  The joint count ``N_DOF`` is
     a constant of the generated module, so the loops over the arm's state (``range(na)``) are
     unrolled; the controller's states ``na:`` have a loop of their own.
     """
@@ -92,23 +96,24 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     na = 2 * n
     nx = x0.shape[0]
     npp = pp0.shape[0]
-    pp = work[:npp]
+    # separate vectors (on the stack unless the engine was bound to heap_scratch): see stack_scratch
+    pp = scratch(work, 0, npp)
     o = npp
-    x = work[o:o + nx]
-    xt = work[o + nx:o + 2 * nx]
-    k1 = work[o + 2 * nx:o + 3 * nx]
-    k2 = work[o + 3 * nx:o + 4 * nx]
-    k3 = work[o + 4 * nx:o + 5 * nx]
-    k4 = work[o + 5 * nx:o + 6 * nx]
+    x = scratch(work, o, nx)
+    xt = scratch(work, o + nx, nx)
+    k1 = scratch(work, o + 2 * nx, nx)
+    k2 = scratch(work, o + 3 * nx, nx)
+    k3 = scratch(work, o + 4 * nx, nx)
+    k4 = scratch(work, o + 5 * nx, nx)
     o += 6 * nx
-    ref = work[o:o + 3 * n]
-    tau_cmd = work[o + 3 * n:o + 4 * n]
-    tau = work[o + 4 * n:o + 5 * n]
-    taud = work[o + 5 * n:o + 6 * n]
-    tau_net = work[o + 6 * n:o + 7 * n]
+    ref = scratch(work, o, 3 * n)
+    tau_cmd = scratch(work, o + 3 * n, n)
+    tau = scratch(work, o + 4 * n, n)
+    taud = scratch(work, o + 5 * n, n)
+    tau_net = scratch(work, o + 6 * n, n)
     metrics = mp.shape[0] > 0
     n_norms = int(mp[1]) if metrics else 0
-    norms = work[o + 7 * n:o + 7 * n + n_norms]
+    norms = scratch(work, o + 7 * n, n_norms)
     for i in range(npp):
         pp[i] = pp0[i]
     for i in range(nx):
@@ -153,12 +158,24 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         # stage 1 at (t, x); in sampled mode k1's controller part keeps the rate of the period
         if (sample or log) and not (carried and continuous):
             reference_eval(rp, t, ref)
+        if not carried:
+            disturbance_eval(dp, t, taud)
+        # At every stage, an inlined law and the plant at one state in one block: LLVM computes
+        # the sines and cosines of q that both take once (computed torque: 20 sincos calls a
+        # continuous step become 12, 13 a sampled step 11).  A called law shares nothing: with
+        # LAW_INLINED false, numba prunes the second plant evaluation of each stage.
         if sample:
             controller_step(cp, t, x, ref, tau_cmd, k1)
             for i in range(n):
                 tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-        if not carried:
-            disturbance_eval(dp, t, taud)
+                tau_net[i] = tau[i] - taud[i]
+            if LAW_INLINED:
+                plant_state_derivative(pp, x, tau_net, k1)
+        else:
+            for i in range(n):
+                tau_net[i] = tau[i] - taud[i]
+        if not (sample and LAW_INLINED):
+            plant_state_derivative(pp, x, tau_net, k1)
         if log:
             if store and final and t_log.shape[0] <= n_log:
                 break
@@ -180,9 +197,6 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
             n_log += 1
         if final:
             break
-        for i in range(n):
-            tau_net[i] = tau[i] - taud[i]
-        plant_state_derivative(pp, x, tau_net, k1)
         if method == 1:
             for i in range(na):
                 x[i] += h * k1[i]
@@ -196,15 +210,20 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
                 xt[i] = x[i] + 0.5 * h * k1[i]
             for i in range(n_c):
                 xtc[i] = xc[i] + 0.5 * h * k1c[i]
-            if continuous:
+            disturbance_eval(dp, th, taud)
+            if continuous:  # law and plant in one block, as at stage 1
                 reference_eval(rp, th, ref)
                 controller_step(cp, th, xt, ref, tau_cmd, k2)
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-            disturbance_eval(dp, th, taud)
-            for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k2)
+                    tau_net[i] = tau[i] - taud[i]
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k2)
+            else:
+                for i in range(n):
+                    tau_net[i] = tau[i] - taud[i]
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k2)
             # stage 3 at t + h/2 (the reference and disturbance are those of stage 2)
             for i in range(na):
                 xt[i] = x[i] + 0.5 * h * k2[i]
@@ -215,21 +234,29 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
                     tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k3)
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k3)
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k3)
             # stage 4 at t + h
             for i in range(na):
                 xt[i] = x[i] + h * k3[i]
             for i in range(n_c):
                 xtc[i] = xc[i] + h * k3c[i]
+            disturbance_eval(dp, t1, taud)
             if continuous:
                 reference_eval(rp, t1, ref)
                 controller_step(cp, t1, xt, ref, tau_cmd, k4)
                 for i in range(n):
                     tau[i] = min(max(tau_cmd[i], -tau_max[i]), tau_max[i])
-            disturbance_eval(dp, t1, taud)
-            for i in range(n):
-                tau_net[i] = tau[i] - taud[i]
-            plant_state_derivative(pp, xt, tau_net, k4)
+                    tau_net[i] = tau[i] - taud[i]
+                if LAW_INLINED:
+                    plant_state_derivative(pp, xt, tau_net, k4)
+            else:
+                for i in range(n):
+                    tau_net[i] = tau[i] - taud[i]
+            if not (continuous and LAW_INLINED):
+                plant_state_derivative(pp, xt, tau_net, k4)
             for i in range(na):
                 x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             for i in range(n_c):

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from typing import Literal, Sequence
 
 import numpy as np
 
+from neuroarm._jit import STACK_SCRATCH_MAX
 from neuroarm.disturbances import TERM_WIDTH, disturbance_parameters, schedule_parameters
 from neuroarm.errors import ConfigError
-from neuroarm.sim import engine
+from neuroarm.sim import engine, loop
 from neuroarm.sim import metric_kernels as mk
 from neuroarm.sim.result import SimResult
 
@@ -37,6 +39,33 @@ def _joint_vector(value, name: str) -> np.ndarray:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"{name} must be a sequence of numbers, one per joint; got {value!r}") from None
+
+
+_PACKED: dict[str, tuple] = {}
+
+
+def _frozen(obj) -> bool:
+    config = getattr(obj, "model_config", None)
+    return isinstance(config, dict) and bool(config.get("frozen"))
+
+
+def _packed(kind: str, pack, *objs) -> np.ndarray:
+    """``pack()``, or a copy of what it returned the last time for the same objects ``objs``.
+
+    Packing the components' parameter vectors takes 0.1 ms in a loop of prepares (0.3 ms when
+    the run before has evicted the interpreter from the caches), a tenth of the speed workload's
+    whole run; runs of the same objects pack them once.  Frozen models only (every component of
+    the package and its subclasses): their fields cannot change, and what they pack is taken as
+    a function of their fields.  One entry per ``kind``: new objects (a sweep's) replace it.
+    """
+    if not all(_frozen(o) for o in objs):
+        return pack()
+    last = _PACKED.get(kind)
+    if last is not None and len(last[0]) == len(objs) and all(a is b for a, b in zip(last[0], objs)):
+        return last[1].copy()
+    value = pack()
+    _PACKED[kind] = (objs, value)
+    return value.copy()
 
 
 class Problem:
@@ -80,21 +109,25 @@ class Problem:
         self.bound = float(bound)
         self.engine_kind = engine_kind
 
-        self.pp = plant.parameters()
-        self.rp = reference.parameters(plant)
+        self.pp = _packed("plant", plant.parameters, plant)
+        self.rp = _packed("reference", lambda: reference.parameters(plant), reference, plant)
         try:
-            self.cp = np.ascontiguousarray(controller.parameters(plant), dtype=np.float64)
+            self.cp = _packed("controller", lambda: np.ascontiguousarray(controller.parameters(plant), dtype=np.float64),
+                              controller, plant)
         except ConfigError:
             raise
         except (ValueError, TypeError, AttributeError, IndexError) as err:  # a law written for another arm
             raise ConfigError(f"controller {getattr(controller, 'type', type(controller).__name__)!r} cannot drive "
                               f"this {getattr(plant, 'type', type(plant).__name__)} arm ({plant.n_dof} joints): "
                               f"{type(err).__name__}: {err}") from None
-        self.dp = disturbance_parameters(list(disturbance), n) if disturbance else np.zeros((0, TERM_WIDTH))
+        terms = tuple(disturbance)
+        self.dp = (_packed("disturbance", lambda: disturbance_parameters(list(terms), n), plant, *terms) if terms
+                   else np.zeros((0, TERM_WIDTH)))
         self.schedule = schedule_parameters(list(changes), plant) if changes else np.zeros((0, 3))
-        self.tau_max = plant.torque_limit()
+        self.tau_max = _packed("torque limit", plant.torque_limit, plant)
 
-        q0 = reference.evaluate(0.0, plant)[0][0] if q0 is None else _joint_vector(q0, "sim.q0")
+        q0 = (_packed("start", lambda: reference.evaluate(0.0, plant)[0][0], reference, plant) if q0 is None
+              else _joint_vector(q0, "sim.q0"))
         qd0 = np.zeros(n) if qd0 is None else _joint_vector(qd0, "sim.qd0")
         for name, v in (("sim.q0", q0), ("sim.qd0", qd0)):
             if v.shape != (n,) or not np.all(np.isfinite(v)):
@@ -154,7 +187,8 @@ class Problem:
     def engine(self):
         if self.engine_kind == "compiled":
             inline = bool(getattr(type(self.controller), "inline_kernel", True))
-            return engine.compiled_engine(*self.kernels(), self.n, self.label, inline)
+            stack = loop.work_size.py_func(self.pp.size, self.nx, self.n, len(self.norm_names)) <= STACK_SCRATCH_MAX
+            return engine.compiled_engine(*self.kernels(), self.n, self.label, inline, stack)
         return engine.python_engine(*self.kernels(), self.n, self.label)
 
 
@@ -170,6 +204,42 @@ def prepare(plant, controller, reference, *, t_final: float, dt: float, q0=None,
                    log_states=log_states, keep_logs=keep_logs)
 
 
+SPARE_LOG_BYTES = 64 * 2 ** 20
+"""Log arrays kept for reuse by later runs (:func:`log_arrays`), in all at most this many bytes."""
+_SPARE_LOGS: dict[tuple, dict[str, np.ndarray]] = {}
+
+
+def _unreferenced(arrays: dict[str, np.ndarray]) -> bool:
+    return all(sys.getrefcount(a) <= _FREE for a in arrays.values())
+
+
+_probe = {"a": np.empty(1)}
+_FREE = max(sys.getrefcount(a) for a in _probe.values())  # the count of an array only ``arrays`` holds
+del _probe
+
+
+def log_arrays(**shapes) -> dict[str, np.ndarray]:
+    """Uninitialised float64 arrays of the given shapes (name -> int or tuple), by name.
+
+    The set handed out last for the same names and shapes is handed out again when nothing
+    refers to any of its arrays any longer (the result that viewed them, and every view taken
+    from it, gone); otherwise the set is new.  New memory is mapped on first touch, a page
+    fault per 4 KiB: 0.6 ms of the speed workload's 4 ms run (2.5 MB of logs), which a run
+    repeated in a loop or a sweep no longer pays.  Sets of up to :data:`SPARE_LOG_BYTES` in all
+    are kept, the most recently used first.
+    """
+    key = tuple((name, (shape,) if isinstance(shape, int) else tuple(shape)) for name, shape in shapes.items())
+    logs = _SPARE_LOGS.pop(key, None)
+    if logs is None or not _unreferenced(logs):
+        logs = {name: np.empty(shape) for name, shape in key}
+    size = sum(a.nbytes for a in logs.values())
+    if size <= SPARE_LOG_BYTES:
+        _SPARE_LOGS[key] = logs
+        while sum(a.nbytes for arrays in _SPARE_LOGS.values() for a in arrays.values()) > SPARE_LOG_BYTES:
+            _SPARE_LOGS.pop(next(iter(_SPARE_LOGS)))
+    return dict(logs)  # a dict of the caller's: its references keep the set from another thread
+
+
 def run(problem: Problem, meta: dict | None = None) -> SimResult:
     """Run a prepared problem and wrap the logs in a :class:`SimResult`."""
     p = problem
@@ -180,9 +250,8 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
     n, nx = p.n, p.nx
     n_log = p.n_steps // p.save_every + 2 if p.keep_logs else 0
     n_norms = len(p.norm_names)
-    logs = dict(t=np.empty(n_log), x=np.empty((n_log, nx if p.log_states == "all" else 2 * n)),
-                ref=np.empty((n_log, 3 * n)), tau_cmd=np.empty((n_log, n)), tau=np.empty((n_log, n)),
-                tau_d=np.empty((n_log, n)), norms=np.empty((n_log, n_norms)))
+    logs = log_arrays(t=n_log, x=(n_log, nx if p.log_states == "all" else 2 * n), ref=(n_log, 3 * n),
+                      tau_cmd=(n_log, n), tau=(n_log, n), tau_d=(n_log, n), norms=(n_log, n_norms))
     acc = mk.new_accumulator(p.mp)
     x_stop = np.empty(nx)
     eng = p.engine()
