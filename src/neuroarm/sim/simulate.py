@@ -109,8 +109,8 @@ class Problem:
         self.pp = _packed("plant", plant.parameters, plant)
         self.rp = _packed("reference", lambda: reference.parameters(plant), reference, plant)
         try:
-            self.cp = _packed("controller", lambda: np.ascontiguousarray(controller.parameters(plant), dtype=np.float64),
-                              controller, plant)
+            self.cp = _packed("controller", lambda: np.ascontiguousarray(controller.parameters(plant),
+                                                                         dtype=np.float64), controller, plant)
         except ConfigError:
             raise
         except (ValueError, TypeError, AttributeError, IndexError) as err:  # a law written for another arm
