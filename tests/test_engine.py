@@ -14,6 +14,7 @@ from neuroarm import (PD, ComputedTorque, ConstantTorque, JointSinusoid, Paramet
                       SineTorque, TaskCircle, simulate)
 from neuroarm.controllers.baselines import _KP
 from neuroarm.errors import ConfigError
+from neuroarm.metrics import summary
 from neuroarm.plants import arm_from_preset
 from neuroarm.plants import kernels as pk
 from neuroarm.sim import SimResult, prepare, simulate_batch
@@ -91,8 +92,8 @@ CONTROLLERS = {
 @pytest.mark.parametrize("name", list(CONTROLLERS))
 def test_compiled_equals_python_engine(name, control_period):
     plant, ctl, ref, kw = _rich_problem(CONTROLLERS[name])
-    fast = simulate(plant, ctl, ref, control_period=control_period, **kw)
-    slow = simulate(plant, ctl, ref, control_period=control_period, engine="python", **kw)
+    fast = simulate(plant, ctl, ref, control_period=control_period, metric_windows={}, **kw)
+    slow = simulate(plant, ctl, ref, control_period=control_period, engine="python", metric_windows={}, **kw)
     assert fast.ok and slow.ok
     assert fast.meta["engine"] == "compiled" and slow.meta["engine"] == "python"
     assert len(fast.t) == 201
@@ -101,6 +102,11 @@ def test_compiled_equals_python_engine(name, control_period):
     np.testing.assert_allclose(fast.accumulated.acc, slow.accumulated.acc, rtol=1e-12, atol=1e-12)
     bare = simulate(plant, ctl, ref, control_period=control_period, engine="python", keep_logs=False, **kw)
     assert np.array_equal(bare.accumulated.acc, slow.accumulated.acc) and bare.t.shape == (0,)
+    # given no windows, a run that keeps its rows accumulates nothing; its figures come from one
+    # pass over the rows, equal to the engine's
+    plain = simulate(plant, ctl, ref, control_period=control_period, **kw)
+    assert plain.accumulated is None
+    assert summary(plain) == summary(fast)
     # the run exercises what it claims: the limit bites somewhere, the disturbance is on
     assert np.any(fast.tau_cmd != fast.tau)
     assert np.abs(fast.tau_d).max() > 1.0

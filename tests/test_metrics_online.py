@@ -259,7 +259,7 @@ def test_run_without_rows_allocates_no_log():
 @pytest.fixture(scope="module")
 def cmac_pair():
     arm = arm_from_preset("lewis-2link", fv=0.2, fc=1.0)
-    kw = dict(t_final=0.5, dt=1e-3, q0=(0.0, np.pi / 2))
+    kw = dict(t_final=0.5, dt=1e-3, q0=(0.0, np.pi / 2), metric_windows={})
     ref = load_scenario("kim-lewis-2000/fig6b").reference
     return (simulate(arm, CMACController(), ref, **kw),
             simulate(arm, CMACController(), ref, log_states="all", **kw))

@@ -73,8 +73,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         (rows, K) the state norms of ``mp``.
     store : 1 to write the logs, 0 to write none (they may then have no rows).
     mp, acc : metric parameters and running figures (:mod:`neuroarm.sim.metric_kernels`): at
-        every logged sample, stored or not, the state norms and ``metrics_sample``; an empty
-        ``mp`` takes neither.
+        every logged sample, stored or not, the state norms of ``mp`` (none if it is empty) and,
+        unless ``acc`` is empty, ``metrics_sample`` into ``acc``.
     x_stop : (2 n + n_xc,) receives the state at which the run ended (the offending one on divergence).
     work : (work_size(P, nx, n, K),) scratch space; its contents on entry do not matter (unused
         when the engine keeps its scratch vectors on the stack, ``scratch = stack_scratch``).
@@ -111,8 +111,8 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
     tau = scratch(work, o + 4 * n, n)
     taud = scratch(work, o + 5 * n, n)
     tau_net = scratch(work, o + 6 * n, n)
-    metrics = mp.shape[0] > 0
-    n_norms = int(mp[1]) if metrics else 0
+    n_norms = int(mp[1]) if mp.shape[0] > 0 else 0
+    accumulate = acc.shape[0] > 0  # the figures online: a run that keeps no rows
     norms = scratch(work, o + 7 * n, n_norms)
     for i in range(npp):
         pp[i] = pp0[i]
@@ -179,8 +179,9 @@ def run_single(pp0, schedule, rp, dp, cp, x0, tau_max, dt, n_steps, save_every, 
         if log:
             if store and final and t_log.shape[0] <= n_log:
                 break
-            if metrics:
+            if n_norms > 0:
                 block_norms(mp, x, na, norms)
+            if accumulate:
                 metrics_sample(mp, acc, t, x, ref, tau_cmd, tau, norms)
             if store:
                 t_log[n_log] = t

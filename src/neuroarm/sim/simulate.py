@@ -151,6 +151,8 @@ class Problem:
             raise ConfigError(f"sim.log_states must be one of {', '.join(LOG_STATES)}; got {log_states!r}")
         self.log_states = log_states
         self.keep_logs = bool(keep_logs)
+        # the figures accumulated in the loop when the caller named their windows or keeps no rows
+        self.accumulate_online = metric_windows is not None or not self.keep_logs
         windows = dict(metric_windows or {})
         unknown = sorted(set(windows) - {"rms_window", "max_window"})
         if unknown:
@@ -252,7 +254,10 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
     n_norms = len(p.norm_names)
     logs = log_arrays(t=n_log, x=(n_log, nx if p.log_states == "all" else 2 * n), ref=(n_log, 3 * n),
                       tau_cmd=(n_log, n), tau=(n_log, n), tau_d=(n_log, n), norms=(n_log, n_norms))
-    acc = mk.new_accumulator(p.mp)
+    # a run that keeps its rows and was given no metric windows leaves the figures to one compiled
+    # pass over the rows when they are asked for (the same function over the same samples)
+    online = p.accumulate_online
+    acc = mk.new_accumulator(p.mp) if online else np.empty(0)
     x_stop = np.empty(nx)
     eng = p.engine()
     _check_new_engine(p, eng)
@@ -278,7 +283,7 @@ def run(problem: Problem, meta: dict | None = None) -> SimResult:
     k = int(n_saved) if p.keep_logs else 0
     x = logs["x"][:k]
     info = {"engine": p.engine_kind, "method": p.method, "run_wall_time_s": wall, **(meta or {})}
-    accumulated = mk.AccumulatedMetrics(mp=p.mp, acc=acc, names=p.norm_names, **p.metric_windows)
+    accumulated = mk.AccumulatedMetrics(mp=p.mp, acc=acc, names=p.norm_names, **p.metric_windows) if online else None
     return SimResult(t=logs["t"][:k], q=x[:, :n], qd=x[:, n:2 * n], q_ref=logs["ref"][:k, :n],
                      qd_ref=logs["ref"][:k, n:2 * n], qdd_ref=logs["ref"][:k, 2 * n:], tau_cmd=logs["tau_cmd"][:k],
                      tau=logs["tau"][:k], tau_d=logs["tau_d"][:k], xc=x[:, 2 * n:], status=state, message=message,
@@ -348,7 +353,9 @@ def simulate(plant, controller, reference, *, t_final: float, dt: float, q0=None
     metric_windows : dict, optional
         ``{"rms_window": (t0, t1), "max_window": (t0, t1)}`` s: the windows of the metrics the
         engine accumulates at every logged sample (:func:`neuroarm.metrics.summary` then reads
-        them instead of the rows); default the whole run.
+        them instead of the rows; a missing window is the whole run).  Without it, a run that
+        keeps its rows accumulates nothing and ``summary`` makes one compiled pass over the rows
+        when asked (the same function over the same samples: the same figures).
     log_states : {"norms", "all"}, optional
         Log the Euclidean norm of each part of the controller state
         (:meth:`Controller.norm_slices`, ``SimResult.state_norms``) and not the states, or every
