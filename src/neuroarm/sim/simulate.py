@@ -234,12 +234,13 @@ def log_arrays(**shapes) -> dict[str, np.ndarray]:
     logs = _SPARE_LOGS.pop(key, None)
     if logs is None or not _unreferenced(logs):
         logs = {name: np.empty(shape) for name, shape in key}
+    mine = dict(logs)  # the caller's references, taken before another thread can see the set again
     size = sum(a.nbytes for a in logs.values())
     if size <= SPARE_LOG_BYTES:
         _SPARE_LOGS[key] = logs
         while sum(a.nbytes for arrays in _SPARE_LOGS.values() for a in arrays.values()) > SPARE_LOG_BYTES:
             _SPARE_LOGS.pop(next(iter(_SPARE_LOGS)))
-    return dict(logs)  # a dict of the caller's: its references keep the set from another thread
+    return mine
 
 
 def run(problem: Problem, meta: dict | None = None) -> SimResult:
