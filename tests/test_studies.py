@@ -205,8 +205,9 @@ def test_resume_after_sigkill_gives_the_uninterrupted_table(client, tmp_path):
 
 
 def test_a_worker_killed_mid_chunk_has_its_chunk_retried(client, tmp_path):
-    plan = make_plan(CT, random=["plant.m2=uniform(2.3,6.0)"], runs=24, chunk=2, seed=9,
-                     sets=short_run(1.0, 0.5))
+    # 100-s runs in pairs: a chunk lasts long enough (about 50 ms) that the other worker is still
+    # inside one when the first finishes (1-s runs took a few ms a chunk, too short to catch)
+    plan = make_plan(CT, random=["plant.m2=uniform(2.3,6.0)"], runs=24, chunk=2, seed=9, sets=["sim.t_final=100"])
     killed = []
 
     def kill_a_busy_worker(done, total):
