@@ -176,7 +176,7 @@ def test_report_of_a_sweep_without_one_ok_run(tmp_path):
 
 def test_resume_after_sigkill_gives_the_uninterrupted_table(client, tmp_path):
     args = [CT, "--random", "plant.m2=uniform(2.3,6.0)", "--runs", "40", "--chunk", "1", "--seed", "3",
-            *set_args(short_run(2.0, 1.0))]
+            *set_args(short_run(20.0, 10.0))]  # runs long enough that the kill comes before the last chunk
     out = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-m", "neuroarm", "sweep", *args, "--workers", "2", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
@@ -198,7 +198,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_table(client, tmp_path):
     frame = read_sweep(out)
     assert frame["run"].tolist() == list(range(40))  # none lost, none twice
     reference = make_plan(CT, random=["plant.m2=uniform(2.3,6.0)"], runs=40, chunk=1, seed=3,
-                          sets=short_run(2.0, 1.0))
+                          sets=short_run(20.0, 10.0))
     run_sweep(reference, tmp_path / "whole", client=client)
     _frames_identical(frame, read_sweep(tmp_path / "whole"))
     assert not list(chunks.glob(".chunk-*")), "a temporary chunk file was left"
